@@ -79,23 +79,25 @@ def solve_chunk(col: Collocation, W: np.ndarray, solver: str, options: Continuum
     messages = [""] * m
     iterations = np.zeros(m, dtype=int)
     used = [""] * m
+    gap = np.full(m, np.nan)  # the engine's resolution gaps of the loads it solved (check_accepted)
     guess, guess_w, prev = z_unl, np.zeros(3), None  # prev: the solved (z, w) before guess, if adjacent
     i = 0
     while i < m:
         if solver == "newton":
             hist = None if prev is None else (guess_w, prev[0], prev[1])
             Wb = W[i:i + block]
-            Zb, It, R = sv.engine.sweep(guess, Wb, hist)
+            Zb, It, R, Cb, Gb = sv.engine.sweep(guess, Wb, hist)
             ok = sv.accepted(Zb, Wb, R)
             j = int(np.argmin(ok)) if not ok.all() else ok.size
             # A saddle must not seed the next loads: the block is accepted up to its first unstable
             # load, which is stabilised (IPOPT) before the sweep goes on from it.
             saddle = False
             if j:
-                unstable = col.unstable(Zb[:j], Wb[:j])
+                unstable = col.unstable(Zb[:j], Wb[:j], compression=Cb[:j])
                 if unstable.any():
                     j, saddle = int(np.argmax(unstable)), True
             Z[i:i + j], success[i:i + j], iterations[i:i + j] = Zb[:j], True, It[:j]
+            gap[i:i + j] = Gb[:j]
             status[i:i + j] = [Status.SUCCESS] * j
             messages[i:i + j] = ["newton"] * j
             used[i:i + j] = ["newton"] * j
@@ -128,7 +130,7 @@ def solve_chunk(col: Collocation, W: np.ndarray, solver: str, options: Continuum
         i += 1
         if tick is not None:
             tick(1)
-    check_accepted(sv, Z, W, success, status, messages, used, stability=False)
+    check_accepted(sv, Z, W, success, status, messages, used, stability=False, gap=gap)
     return Z, success, status, messages, iterations, used
 
 

@@ -151,3 +151,31 @@ def test_newton_matches_casadi_rootfinder_at_n_100():
     for q in range(5):
         ref = np.asarray(rf(model.phi0, W[q], model.parameters)).ravel()
         assert eq.success[q] and np.abs(eq.phi[q] - ref).max() <= 1e-10 * (1 + np.abs(ref).max())
+
+
+@pytest.mark.parametrize("m", [3, 4, 20, 100])
+@pytest.mark.parametrize("cond", [1.0, 1e6])
+def test_tall_least_squares_matches_lapack_per_system(m, cond):
+    """The stacked Householder least squares of estimate_wrench against numpy.linalg.lstsq, one
+    system at a time; tolerance from the least-squares perturbation bound, ~ m·eps·cond²·‖r‖/‖A‖‖x‖
+    + m·eps·cond (here with residual, so the cond² term counts)."""
+    from prbcas.chain.least_squares import tall_least_squares
+
+    rng = np.random.default_rng(11)
+    N, k = 40, 3
+    U, _ = np.linalg.qr(rng.standard_normal((N, m, k)))
+    V, _ = np.linalg.qr(rng.standard_normal((N, k, k)))
+    A = (U * np.geomspace(1.0, 1.0 / cond, k)[None, None, :]) @ V
+    b = rng.standard_normal((N, m))
+    x = tall_least_squares(A, b)
+    for q in range(N):
+        ref = np.linalg.lstsq(A[q], b[q], rcond=None)[0]
+        bound = 50 * m * np.finfo(float).eps * cond * (1 + cond) * np.linalg.norm(b[q]) / np.linalg.norm(A[q], 2)
+        assert np.abs(x[q] - ref).max() <= bound + 50 * m * np.finfo(float).eps * cond * np.abs(ref).max()
+
+
+def test_tall_least_squares_refuses_wide_systems():
+    from prbcas.chain.least_squares import tall_least_squares
+
+    with pytest.raises(ValueError, match="m >= k"):
+        tall_least_squares(np.ones((2, 2, 3)), np.ones((2, 2)))

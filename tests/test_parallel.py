@@ -76,8 +76,12 @@ def test_sweep_reports_iterations_and_residuals(ctr):
     eng = solvers.solvers_for(col).engine
     assert eng.structured
     W = _loads(3, 3, 2).wrenches[:7]
-    Z, it, res = eng.sweep(col.z_unloaded, W)
+    Z, it, res, compression, gap = eng.sweep(col.z_unloaded, W)
     assert Z.shape == (7, col.n_unknowns) and it.shape == (7,) and res.shape == (7,)
+    # the checks' inputs, computed in the graph, against the collocation's NumPy formulas
+    S = ctr.length
+    assert np.allclose(compression, col.compression(Z, W), rtol=1e-12, atol=1e-15 * col.EI_scale / S)
+    assert np.allclose(gap, col.resolution_gap(Z), rtol=0, atol=1e-14 * S)
     assert (res <= prbcas.ContinuumOptions().residual_tol).all() and (it >= 1).all()
     assert (it <= prbcas.NewtonOptions().max_iter).all()
     g = np.asarray(col.gradient.map(7)(Z.T, W.T))

@@ -18,6 +18,7 @@ import numpy as np
 from ..options import ChainOptions
 from . import observability as obs
 from .equilibrium import Equilibrium, chain_arrays, solve_equilibrium
+from .least_squares import tall_least_squares
 from .model_data import DICT_KEYS, PROVENANCE_KEYS, UNITS, check_model_data, check_stiffness_range, finite_real
 from .symbolic import chain_functions
 
@@ -239,8 +240,16 @@ class PRBModel:
         J = self.jacobian(P) if not single else self.jacobian(P[0])[None]
         rhs = (self.stiffness[None, :] * D)[..., None]  # N×n×1
         JT = np.transpose(J, (0, 2, 1))  # N×n×3
-        est = (np.linalg.pinv(JT) @ rhs)[..., 0]
         observable = self._full_rank(J)
+        # Full rank (n >= 3): the one least-squares solution, by QR over the whole stack; otherwise
+        # the minimum-norm one (pinv), which has no component along the unobservable direction.
+        qr_rows = observable & (self.dof >= 3)
+        est = np.empty((P.shape[0], 3))
+        if qr_rows.any():
+            est[qr_rows] = tall_least_squares(JT[qr_rows], rhs[qr_rows, :, 0])
+        rest = ~qr_rows
+        if rest.any():
+            est[rest] = (np.linalg.pinv(JT[rest]) @ rhs[rest])[..., 0]
         if return_observable:
             return (est[0], bool(observable[0])) if single else (est, observable)
         if not observable.all():

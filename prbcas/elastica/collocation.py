@@ -191,11 +191,23 @@ class Collocation(DerivedCache):
         """B′ (K·d × (K·d + 1), sparse): nodal θ → θ′ at the Gauss points."""
         return self._sparse_operator(self._dLq)
 
+    @property
+    def check_operator(self) -> ca.DM:
+        """Nodal θ → θ at the points of the finer (d + 3)-point rule of :meth:`resolution_gap` (sparse)."""
+        return self._sparse_operator(self._L_hi)
+
+    @property
+    def check_weights(self) -> np.ndarray:
+        """The weights of the finer rule of :meth:`resolution_gap` (mm), one per point of
+        :attr:`check_operator`."""
+        return self._w_hi
+
     def _at_points(self, Z: np.ndarray, L: np.ndarray) -> np.ndarray:
         """θ at p points per interval (L: p × (d+1)) for solutions Z (N×Kd): N × K·p, O(N·K)."""
         Z = np.atleast_2d(Z)
-        theta_full = np.hstack([np.zeros((Z.shape[0], 1)), Z])
-        return (theta_full[:, self._node_index] @ L.T).reshape(Z.shape[0], self.mesh.intervals * L.shape[0])
+        theta_t = np.zeros((Z.shape[1] + 1, Z.shape[0]))  # loads last: the gather copies whole rows
+        theta_t[1:] = Z.T
+        return (L @ theta_t[self._node_index]).reshape(self.mesh.intervals * L.shape[0], Z.shape[0]).T
 
     def residual_scale(self, fx, fy, m):
         """The one residual scale of the continuum problem (N·mm): EI/S + (|fx| + |fy|)·S + |m|.
@@ -251,22 +263,34 @@ class Collocation(DerivedCache):
         Z = np.atleast_2d(Z)
         N = Z.shape[0]
         k, Ls, Lp, w_part = self._shape_operators(s)
-        theta_full = np.hstack([np.zeros((N, 1)), Z])
+        # Loads last (nodes × N), so that gathering a point's d+1 nodal values copies whole rows,
+        # and in chunks of loads whose temporaries stay in cache: both cost more than the
+        # trigonometry otherwise (the results are the same, bit for bit).
+        theta_t = np.zeros((Z.shape[1] + 1, N))
+        theta_t[1:] = Z.T
         last = int(k.max()) + 1 if k.size else 0  # only the intervals up to the last point are needed
-        nodes = theta_full[:, self._node_index[:last]]  # N×last×(d+1)
-        th_q = nodes @ self._Lq.T  # N×last×d
+        nodes_q, nodes_p = self._node_index[:last], self._node_index[k]
         wq = self.h * self.gauss_w
-        # x, y at the start of every interval: cumulative sums of the per-interval Gauss rules
-        start_x = np.zeros((N, last))
-        start_y = np.zeros((N, last))
-        np.cumsum((np.cos(th_q) @ wq)[:, :-1], axis=1, out=start_x[:, 1:])
-        np.cumsum((np.sin(th_q) @ wq)[:, :-1], axis=1, out=start_y[:, 1:])
-        at = theta_full[:, self._node_index[k]].transpose(1, 0, 2)  # P×N×(d+1): each point's interval
-        th = np.einsum("pna,pa->np", at, Ls)
-        ang = at @ Lp.transpose(0, 2, 1)  # P×N×d, batched matrix products
-        x = start_x[:, k] + (np.cos(ang) @ w_part[:, :, None])[:, :, 0].T
-        y = start_y[:, k] + (np.sin(ang) @ w_part[:, :, None])[:, :, 0].T
-        return np.stack([x, y, th], axis=-1)
+        w_rows, L_rows = w_part[:, None, :], Ls[:, None, :]
+        out = np.empty((N, s.size, 3))
+        for a in range(0, N, self.SHAPE_CHUNK):
+            T = theta_t[:, a:a + self.SHAPE_CHUNK]
+            th_q = self._Lq @ T[nodes_q]  # last×d×n at the Gauss points
+            # x, y at the start of every interval: cumulative sums of the per-interval Gauss rules
+            start_x = np.zeros((last, T.shape[1]))
+            start_y = np.zeros((last, T.shape[1]))
+            np.cumsum((wq @ np.cos(th_q))[:-1], axis=0, out=start_x[1:])
+            np.cumsum((wq @ np.sin(th_q))[:-1], axis=0, out=start_y[1:])
+            at = T[nodes_p]  # P×(d+1)×n: each point's interval
+            ang = Lp @ at  # P×d×n at the Gauss points of [s_k, s], batched matrix products
+            rows = out[a:a + self.SHAPE_CHUNK]
+            rows[:, :, 0] = (start_x[k] + (w_rows @ np.cos(ang))[:, 0]).T
+            rows[:, :, 1] = (start_y[k] + (w_rows @ np.sin(ang))[:, 0]).T
+            rows[:, :, 2] = (L_rows @ at)[:, 0].T
+        return out
+
+    #: Loads per chunk of :meth:`shape` (its temporaries, about 50·len(s) bytes per load, stay in cache).
+    SHAPE_CHUNK = 256
 
     def tips(self, Z: np.ndarray) -> np.ndarray:
         """Tip poses [x(S), y(S), θ(S)] for solutions ``Z`` (N×Kd): N×3."""
@@ -288,18 +312,27 @@ class Collocation(DerivedCache):
         hi = np.column_stack([np.cos(ang) @ self._w_hi, np.sin(ang) @ self._w_hi])
         return np.abs(lo - hi).max(axis=1)
 
-    def unstable(self, Z: np.ndarray, W: np.ndarray) -> np.ndarray:
-        """True where the discrete energy's Hessian ∇²Π_h is not positive definite (a saddle or maximum).
-
-        ∇²Π_h = H0 + Bᵀ diag(c) B with c_j = ω_j (fx cos θ_j + fy sin θ_j): when the compressive part
-        max(−c) is below λ_min(H0)/λ_max(BᵀB), positive definiteness is guaranteed and nothing is
-        factorised; the other loads get a Cholesky factorisation of the exact Hessian.
-        """
+    def compression(self, Z: np.ndarray, W: np.ndarray) -> np.ndarray:
+        """max_j(−c_j), c_j = ω_j (fx cos θ_j + fy sin θ_j), per row of Z, W: the compressive part of
+        ∇²Π_h = H0 + Bᵀ diag(c) B (:meth:`unstable`)."""
         Z, W = np.atleast_2d(Z), np.atleast_2d(W)
         theta_q = self._at_points(Z, self._Lq)
         c = self.quad_w[None, :] * (W[:, :1] * np.cos(theta_q) + W[:, 1:2] * np.sin(theta_q))
+        return np.max(-c, axis=1)
+
+    def unstable(self, Z: np.ndarray, W: np.ndarray, compression: np.ndarray | None = None) -> np.ndarray:
+        """True where the discrete energy's Hessian ∇²Π_h is not positive definite (a saddle or maximum).
+
+        ∇²Π_h = H0 + Bᵀ diag(c) B with c_j = ω_j (fx cos θ_j + fy sin θ_j): when the compressive part
+        max(−c) (:meth:`compression`, or as given, e.g. by the Newton engine) is below half of
+        λ_min(H0)/λ_max(BᵀB), positive definiteness is guaranteed and nothing is factorised; the other
+        loads get a Cholesky factorisation of the exact Hessian.
+        """
+        Z, W = np.atleast_2d(Z), np.atleast_2d(W)
+        if compression is None:
+            compression = self.compression(Z, W)
         out = np.zeros(Z.shape[0], dtype=bool)
-        for q in np.flatnonzero(np.max(-c, axis=1) >= 0.5 * self._bound()):
+        for q in np.flatnonzero(np.asarray(compression) >= 0.5 * self._bound()):
             out[q] = not self._positive_definite(self.hessian(Z[q], W[q]))
         return out
 

@@ -10,27 +10,33 @@ with H0 = ∇²Π_h(·; 0) the constant strain-energy Hessian, B the map from no
 points and ω_j the quadrature weights; likewise ∇Π_h = H0 z + ∇Π_h(0; 0) + Bᵀ(ω·(fx sin θ − fy cos θ))
 − m·e_N. This module reads H0, B and ω off the collocation (all sparse: B has one block per interval, and
 the map M from c to the nonzeros of Bᵀdiag(c)B has (d+1)² entries per Gauss point, so the engine's
-storage is O(K)) (and checks the structure
-against CasADi's automatic derivatives at a random point; if it does not hold, it uses those
-derivatives as they are). The Newton iteration on this system is written as CasADi MX:
+storage is O(K)), and checks the structure against CasADi's automatic derivatives at a random
+point; if it does not hold, it uses those derivatives as they are. The Newton iteration on this
+system is written as CasADi MX:
 
-* one Newton iteration, as CasADi's 'newton' rootfinder does it: evaluate ∇Π_h and ∇²Π_h, stop
-  when ‖∇Π_h‖∞ <= ``abstol`` (then take that last, already factorised, step as a polish, so the
-  result sits at round-off level) or when ‖Δz‖∞ <= ``abstol_step``; otherwise step with the
-  rootfinder's backtracking line search (accept z − αΔz when ‖∇Π_h‖∞ drops to (1 − α/2) of its
-  value, halve α otherwise); a full step that reaches ``abstol`` is accepted too, since near
-  round-off the gradient need not halve any more. The sparse LDLᵀ factorisation is CasADi's
-  ``ldl`` (banded, no fill-in beyond the band);
-* the iteration loop: a ``mapaccum`` over at most ``max_iter`` iterations whose body is an
+* one Newton iteration, as CasADi's 'newton' rootfinder does it: stop when ‖∇Π_h‖∞ <= ``abstol``
+  (then take that last, already factorised, step as a polish, so the result sits at round-off
+  level) or when ‖Δz‖∞ <= ``abstol_step``; otherwise step with the rootfinder's backtracking line
+  search (accept z − αΔz when ‖∇Π_h‖∞ drops to (1 − α/2) of its value, halve α otherwise); a full
+  step that reaches ``abstol`` is accepted too, since near round-off the gradient need not halve
+  any more. The state carries z, ∇Π_h(z) and the load coefficients c(z), evaluated together at
+  each new iterate (one sine-cosine pair per Gauss point serves both), from which the direction
+  assembles ∇²Π_h and factorises it by LDLᵀ without pivoting;
+* the iteration loop: ``mapaccum`` stages (3, 5, then the rest of ``max_iter``) whose body is an
   ``if_else`` switch, so finished loads cost nothing more;
 * the load sweep: a ``mapaccum`` over B consecutive loads of the continuation order, each starting
-  from the previous load's result; it returns z, the iteration count and the relative residual
-  ‖∇Π_h(z; w)‖∞ / (EI/S + (|fx| + |fy|)·S + |m|) of every load (the structured gradient, which is
-  checked against the collocation's own gradient Function when the engine is built; single-load
-  solves are accepted on the collocation's gradient itself).
+  from a secant prediction along the previous two results; it returns z, the iteration count, the
+  relative residual ‖∇Π_h(z; w)‖∞ / (EI/S + (|fx| + |fy|)·S + |m|) of every load (the structured
+  gradient, which is checked against the collocation's own gradient Function when the engine is
+  built; single-load solves are accepted on the collocation's gradient itself), and what the
+  a-posteriori checks need: the compression max(−c) of :meth:`Collocation.unstable` and the gap
+  of :meth:`Collocation.resolution_gap`, the same formulas, so no second pass over the solutions.
 
-The Functions run in CasADi's virtual machine, or, where a C compiler is found, are generated as C,
-compiled once into a shared library kept in a cache directory (:mod:`prbcas.elastica.compiled`).
+Two graphs of the same iteration are built. The virtual machine's uses sparse MX products and
+CasADi's sparse ``ldl`` (fastest to interpret). The one compiled to C, where a compiler is found
+(a shared library kept in a cache directory, :mod:`prbcas.elastica.compiled`), writes the gradient,
+the load coefficients, the assembly and an envelope LDLᵀ out as scalar SX code with common
+subexpressions merged; generic sparse-matrix loops cost most of the compiled time otherwise.
 Every tolerance and budget comes from a :class:`prbcas.options.NewtonOptions` given to the engine.
 """
 
@@ -69,21 +75,29 @@ class NewtonEngine:
         options = options or NewtonOptions()
         self.col, self.options = col, options
         self.block_sizes = tuple(2**i for i in range(int(np.log2(options.block)) + 1))
-        n = col.n_unknowns
         S = col.beam.length
         self.g_scale = col.EI_scale / S
-        z = ca.MX.sym("z", n)
-        w = ca.MX.sym("w", 3)
-        g, H, self.structured = self._system(z, w)
-        self._build(z, w, g, H)
+        self._grad, self._grad_curv, self._assemble, self._final, self.structured = self._system()
+        # The virtual machine's graph: sparse MX products (fast to interpret); the compiled one is
+        # built on first use (:meth:`use_compiled`), with scalar SX gradient and Hessian.
+        self._vm = self._build(ca.MX)
+        self._blocks = dict(self._vm)
+        self._for_c: dict | None = None
         self.compiled_path: Path | None = None
         self._target: Path | None = None
-        self._vm = dict(self._blocks)
         self._buffers: dict = {}  # per Function: its CasADi buffer and NumPy arrays (see _evaluate)
 
     # -- the Newton system ---------------------------------------------------------------------
-    def _system(self, z, w):
-        """(∇Π_h, ∇²Π_h) as MX in (z, w), structured if the collocation has that structure."""
+    def _system(self):
+        """The builders of the engine's equations for symbols z, w (SX or MX), and whether they use
+        the structure of the module notes (checked here against the collocation's AD derivatives).
+
+        Returns ``(grad, grad_curv, assemble, final, structured)``: ``grad(z, w)`` is ∇Π_h;
+        ``grad_curv(z, w)`` is (∇Π_h, h) at one point, sharing θ and one sine-cosine pair per Gauss
+        point, where h is what the Hessian needs of z (the load coefficients c, one per Gauss point,
+        or with no structure all nonzeros of ∇²Π_h); ``assemble(h)`` is the sparse ∇²Π_h;
+        ``final(z, w)`` is (∇Π_h, compression, gap) of a converged z (:meth:`_checks`).
+        """
         col = self.col
         n = col.n_unknowns
         B = col.theta_operator  # sparse: one block per interval, O(K) storage
@@ -104,16 +118,37 @@ class NewtonEngine:
 
             # fx sin θ − fy cos θ = f sin(θ − ψ) and fx cos θ + fy sin θ = f cos(θ − ψ), f = |(fx, fy)|,
             # ψ = atan2(fy, fx): one trigonometric call per Gauss point and evaluation.
-            def grad(zz, ww):
+            def shifted(zz, ww):
                 f, psi = ca.norm_2(ww[:2]), ca.atan2(ww[1], ww[0])
-                th = ca.mtimes(Bd, zz)
-                return (ca.mtimes(dBTd, stiff * (ca.mtimes(dBd, zz) - kappa))
-                        + ca.mtimes(BTd, (omega * f) * ca.sin(th - psi)) - ww[2] * e_N)
+                return f, ca.mtimes(Bd, zz) - psi
 
-            def hess(zz, ww):
-                f, psi = ca.norm_2(ww[:2]), ca.atan2(ww[1], ww[0])
-                c = (omega * f) * ca.cos(ca.mtimes(Bd, zz) - psi)
+            def grad_from(zz, ww, f, sin_t):
+                return (ca.mtimes(dBTd, stiff * (ca.mtimes(dBd, zz) - kappa))
+                        + ca.mtimes(BTd, (omega * f) * sin_t) - ww[2] * e_N)
+
+            def grad(zz, ww):
+                f, t = shifted(zz, ww)
+                return grad_from(zz, ww, f, ca.sin(t))
+
+            def grad_curv(zz, ww):
+                f, t = shifted(zz, ww)
+                return grad_from(zz, ww, f, ca.sin(t)), (omega * f) * ca.cos(t)
+
+            def assemble(c):
                 return type(c)(Hsp, H0_nz + ca.mtimes(Md, c))
+
+            def grad_hess(zz, ww):
+                g, c = grad_curv(zz, ww)
+                return g, assemble(c)
+
+            def final(zz, ww):  # cos θ, sin θ by rotating the gradient's pair: no second trigonometry
+                f, t = shifted(zz, ww)
+                cos_t, sin_t = ca.cos(t), ca.sin(t)
+                psi = ca.atan2(ww[1], ww[0])
+                cos_th = cos_t * ca.cos(psi) - sin_t * ca.sin(psi)
+                sin_th = sin_t * ca.cos(psi) + cos_t * ca.sin(psi)
+                return (grad_from(zz, ww, f, sin_t),
+                        *self._checks(zz, ww, (omega * f) * cos_t, cos_th, sin_th))
 
             # The structure must reproduce CasADi's derivatives of the collocation's energy.
             rng = np.random.default_rng(7)
@@ -121,26 +156,75 @@ class NewtonEngine:
             S = col.beam.length
             wt = self.g_scale * np.array([0.7 / S, -0.4 / S, 0.5])
             fz, fw = ca.MX.sym("z", n), ca.MX.sym("w", 3)
-            f = ca.Function("check", [fz, fw], [grad(fz, fw), hess(fz, fw)])
-            g1, H1 = f(zt, wt)
+            f = ca.Function("check", [fz, fw], [grad(fz, fw), *grad_hess(fz, fw)])
+            g1, g1b, H1 = f(zt, wt)
             g2, H2 = col.gradient(zt, wt), col.hessian(zt, wt)
             scale = float(np.abs(np.asarray(H2.nonzeros())).max()) * (1.0 + np.abs(zt).max())
-            err_g = float(np.abs(np.asarray(g1 - g2)).max())
+            err_g = max(float(np.abs(np.asarray(g - g2)).max()) for g in (g1, g1b))
             err_H = float(np.abs(np.asarray(ca.DM(H1 - H2).nonzeros())).max())
             if err_g <= 1e-12 * scale and err_H <= 1e-12 * scale:
-                return grad(z, w), hess(z, w), True
-        return col.gradient(z, w), col.hessian(z, w), False
+                return grad, grad_curv, assemble, final, True
+        Hsp = col.hessian.sparsity_out(0)
+        return (col.gradient, lambda zz, ww: (col.gradient(zz, ww), col.hessian(zz, ww).nonzeros()),
+                lambda h: type(h)(Hsp, h), lambda zz, ww: (col.gradient(zz, ww), *self._checks(zz, ww)), False)
 
-    def _build(self, z, w, g, H):
-        """The Newton Functions; same iteration as CasADi's 'newton' rootfinder, with its line search."""
+    def _checks(self, zz, ww, c=None, cos_t=None, sin_t=None):
+        """What the a-posteriori checks need of a converged z (SX or MX): the compression max(−c_j),
+        c_j = ω_j (fx cos θ_j + fy sin θ_j) of :meth:`Collocation.unstable`, and the tip gap between
+        the d-point and the finer Gauss rule of :meth:`Collocation.resolution_gap` (c and cos θ,
+        sin θ at the Gauss points are computed here unless given)."""
+        col = self.col
+        theta_full = ca.vertcat(0, zz)
+        omega = ca.DM(col.quad_w)
+        if cos_t is None:
+            th = ca.mtimes(col.theta_operator, theta_full)
+            cos_t, sin_t = ca.cos(th), ca.sin(th)
+            c = omega * (ww[0] * cos_t + ww[1] * sin_t)
+        compression = ca.mmax(-c)
+        th_hi = ca.mtimes(col.check_operator, theta_full)
+        w_hi = ca.DM(col.check_weights)
+        gap = ca.fmax(ca.fabs(ca.dot(omega, cos_t) - ca.dot(w_hi, ca.cos(th_hi))),
+                      ca.fabs(ca.dot(omega, sin_t) - ca.dot(w_hi, ca.sin(th_hi))))
+        return compression, gap
+
+    def _build(self, inner) -> dict:
+        """The Newton Functions, {1: one load, "sweep1": one load of a sweep}; same iteration as
+        CasADi's 'newton' rootfinder, with its line search.
+
+        ``inner`` is the symbol type of the gradient and Hessian Functions: ``ca.MX`` (sparse matrix
+        products, best in the virtual machine) or ``ca.SX`` (scalar straight-line code with common
+        subexpressions merged, about twice as fast once compiled to C); the iteration around them
+        is MX either way.
+        """
         n = self.col.n_unknowns
         opts, col = self.options, self.col
+        zi, wi = inner.sym("z", n), inner.sym("w", 3)
+        g_i, h_i = self._grad_curv(zi, wi)
+        h_i = ca.vertcat(*h_i) if isinstance(h_i, list) else h_i
+        n_h = h_i.numel()
+        if inner is ca.SX:
+            g_i, h_i = ca.cse(g_i), ca.cse(h_i)
+        gfun = ca.Function("prbcas_gradient", [zi, wi], [self._grad(zi, wi)])
+        ghfun = ca.Function("prbcas_gradient_curv", [zi, wi], [g_i, h_i])
+        final_out = list(self._final(zi, wi))
+        if inner is ca.SX:
+            final_out = [ca.cse(e) for e in final_out]
+        final = ca.Function("prbcas_final", [zi, wi], final_out)  # ∇Π_h, compression, gap
+        # The Newton direction (h, g) → ∇²Π_h⁻¹ g: assembly and LDLᵀ, one SX Function when compiled.
+        hs = inner.sym("h", n_h)
+        H_of = self._assemble(hs)
+        if inner is ca.SX:
+            gs = ca.SX.sym("g", n)
+            direction = ca.Function("prbcas_direction", [hs, gs],
+                                    [ca.cse(_envelope_ldl(H_of.sparsity())(H_of, gs))])
+        else:
+            hm, gm = ca.MX.sym("h", n_h), ca.MX.sym("g", n)
+            H_fun = ca.Function("prbcas_hessian", [hs], [H_of])
+            direction = ca.Function("prbcas_direction", [hm, gm], [ca.solve(H_fun(hm), gm, "ldl")])
+        w = ca.MX.sym("w", 3)
 
         def abstol(ww):  # the problem's one residual scale (Collocation.residual_scale)
             return opts.abstol * col.residual_scale(ww[0], ww[1], ww[2])
-
-        gfun = ca.Function("prbcas_gradient", [z, w], [g])
-        hfun = ca.Function("prbcas_hessian", [z, w], [H])
 
         def sym(name, size=1):
             return ca.MX.sym(name, size)
@@ -160,69 +244,72 @@ class NewtonEngine:
         search = body.mapaccum("prbcas_ls_loop", 64, [0, 1, 2], [0, 1, 2])
         As, Cs, _ = search(0.5, 0, 0, za, dza, wa, g0)
         a_end, acc_end = As[-1], Cs[-1]
-        z_bt = za - a_end * dza
-        backtrack = ca.Function("prbcas_backtrack", [za, dza, wa, g0],
-                                [ca.if_else(acc_end, z_bt, za), gfun(ca.if_else(acc_end, z_bt, za), wa), acc_end])
+        z_bt = ca.if_else(acc_end, za - a_end * dza, za)
+        backtrack = ca.Function("prbcas_backtrack", [za, dza, wa, g0], [z_bt, *ghfun(z_bt, wa), acc_end])
 
-        # One Newton iteration on the state (z, g = ∇Π_h(z), done, iterations).
-        zz, gg, ww = sym("z", n), sym("g", n), sym("w", 3)
+        # One Newton iteration on the state (z, g = ∇Π_h(z), H = ∇²Π_h(z), done, iterations): the
+        # gradient and Hessian of a new iterate are evaluated together (one sine-cosine pair per
+        # Gauss point), since every iterate needs both, and the converged one its Hessian for the polish.
+        zz, gg, hh, ww = sym("z", n), sym("g", n), sym("H", n_h), sym("w", 3)
         g_inf = ca.mmax(ca.fabs(gg))
         conv = g_inf <= abstol(ww)
-        dz = ca.solve(hfun(zz, ww), gg, "ldl")
+        dz = direction(hh, gg)
         small = ca.mmax(ca.fabs(dz)) <= opts.abstol_step
         dz_sum = ca.sum1(ca.fabs(dz))
         dz_finite = ca.logic_and(dz_sum == dz_sum, dz_sum < np.inf)
         # Not converged: the full step if it halves ‖∇Π_h‖∞ (its gradient is carried to the next
         # iteration), else the backtracking search; converged: polish with the factorised step;
         # vanishing step: stay. Only the branch taken is evaluated.
-        bt_z, bt_g = sym("bz", n), sym("bg", n)
-        keep_full = ca.Function("prbcas_keep_full", [za, dza, wa, g0, bt_z, bt_g], [bt_z, bt_g, 1])
-        go_back = ca.Function("prbcas_go_back", [za, dza, wa, g0, bt_z, bt_g], backtrack(za, dza, wa, g0))
+        bt_z, bt_g, bt_H = sym("bz", n), sym("bg", n), sym("bH", n_h)
+        bt_in = [za, dza, wa, g0, bt_z, bt_g, bt_H]
+        keep_full = ca.Function("prbcas_keep_full", bt_in, [bt_z, bt_g, bt_H, 1])
+        go_back = ca.Function("prbcas_go_back", bt_in, backtrack(za, dza, wa, g0))
         choose = ca.Function.if_else("prbcas_choose_step", keep_full, go_back)
         z_full = za - dza
-        g_full = gfun(z_full, wa)
+        g_full, H_full = ghfun(z_full, wa)
         # (also accepted when it reaches the tolerance: near round-off, |∇Π_h| need not halve any more)
         g_full_inf = ca.mmax(ca.fabs(g_full))
         accept_full = ca.logic_or(g_full_inf <= 0.5 * g0, g_full_inf <= abstol(wa))
-        z_ls, g_ls, ok_ls = choose(accept_full, za, dza, wa, g0, z_full, g_full)
-        c_conv, c_fin, g_in = sym("conv"), sym("finite"), sym("g", n)
-        advance = ca.Function("prbcas_newton_advance", [za, dza, wa, g0, g_in, c_conv, c_fin],
-                              [z_ls, g_ls, ca.logic_not(ok_ls)])
-        finish = ca.Function("prbcas_newton_finish", [za, dza, wa, g0, g_in, c_conv, c_fin],
-                             [ca.if_else(ca.logic_and(c_conv, c_fin), za - dza, za), g_in, 1])
+        z_ls, g_ls, H_ls, ok_ls = choose(accept_full, za, dza, wa, g0, z_full, g_full, H_full)
+        c_conv, c_fin, g_in, H_in = sym("conv"), sym("finite"), sym("g", n), sym("H", n_h)
+        br_in = [za, dza, wa, g0, g_in, H_in, c_conv, c_fin]
+        advance = ca.Function("prbcas_newton_advance", br_in, [z_ls, g_ls, H_ls, ca.logic_not(ok_ls)])
+        finish = ca.Function("prbcas_newton_finish", br_in,
+                             [ca.if_else(ca.logic_and(c_conv, c_fin), za - dza, za), g_in, H_in, 1])
         branch = ca.Function.if_else("prbcas_newton_branch", finish, advance)
-        z_next, g_next, stop = branch(ca.logic_or(conv, small), zz, dz, ww, g_inf, gg, conv, dz_finite)
-        step = ca.Function("prbcas_newton_step", [zz, gg, ww], [z_next, g_next, stop])
-        skip = ca.Function("prbcas_newton_idle", [zz, gg, ww], [zz, gg, 1])
+        z_next, g_next, h_next, stop = branch(ca.logic_or(conv, small), zz, dz, ww, g_inf, gg, hh, conv, dz_finite)
+        step = ca.Function("prbcas_newton_step", [zz, gg, hh, ww], [z_next, g_next, h_next, stop])
+        skip = ca.Function("prbcas_newton_idle", [zz, gg, hh, ww], [zz, gg, hh, 1])
         switch = ca.Function.if_else("prbcas_newton_switch", skip, step)
         done, it = sym("done"), sym("it")
-        z_new, g_new, stop_new = switch(done, zz, gg, ww)
-        iteration = ca.Function("prbcas_newton_iteration", [zz, gg, done, it, ww],
-                                [z_new, g_new, ca.logic_or(done, stop_new), it + (1 - done)])
+        z_new, g_new, h_new, stop_new = switch(done, zz, gg, hh, ww)
+        iteration = ca.Function("prbcas_newton_iteration", [zz, gg, hh, done, it, ww],
+                                [z_new, g_new, h_new, ca.logic_or(done, stop_new), it + (1 - done)])
         # Iterations in stages (3 always, then 5 and the rest only while unfinished): finished loads
         # skip whole stages instead of running idle iterations one by one.
         z0 = sym("z0", n)
-        state = [z0, gfun(z0, w), ca.MX(0), ca.MX(0)]
+        state = [z0, *ghfun(z0, w), ca.MX(0), ca.MX(0)]
         for k, count in enumerate((3, 5, opts.max_iter - 8)):
-            loop = iteration.mapaccum(f"prbcas_newton_loop{count}", count, [0, 1, 2, 3], [0, 1, 2, 3])
-            s_in = [sym("z", n), sym("g", n), sym("done"), sym("it"), w]
-            outs = loop(*s_in[:4], ca.repmat(w, 1, count))
-            stage = ca.Function(f"prbcas_newton_stage{k}", s_in, [outs[0][:, -1], outs[1][:, -1], outs[2][-1],
-                                                                 outs[3][-1]])
+            loop = iteration.mapaccum(f"prbcas_newton_loop{count}", count, [0, 1, 2, 3, 4], [0, 1, 2, 3, 4])
+            s_in = [sym("z", n), sym("g", n), sym("H", n_h), sym("done"), sym("it"), w]
+            outs = loop(*s_in[:5], ca.repmat(w, 1, count))
+            last = [outs[0][:, -1], outs[1][:, -1], outs[2][:, -1], outs[3][-1], outs[4][-1]]
+            stage = ca.Function(f"prbcas_newton_stage{k}", s_in, last)
             if k > 0:
-                pass_on = ca.Function(f"prbcas_newton_pass{k}", s_in, s_in[:4])
+                pass_on = ca.Function(f"prbcas_newton_pass{k}", s_in, s_in[:5])
                 stage = ca.Function.if_else(f"prbcas_newton_guard{k}", pass_on, stage)
-                state = stage(state[2], *state, w)
+                state = stage(state[3], *state, w)
             else:
                 state = stage(*state, w)
-        z_end, Its = state[0], state[3]
-        g_end = gfun(z_end, w)  # the structure was checked against the collocation's gradient at build
+        z_end, Its = state[0], state[4]
+        # (the structure was checked against the collocation's gradient at build)
+        g_end, compression, gap = final(z_end, w)
         S = col.beam.length
         scale = col.residual_scale(w[0], w[1], w[2])
         g_sum = ca.sum1(ca.fabs(g_end))
         residual = ca.if_else(g_sum == g_sum, ca.mmax(ca.fabs(g_end)) / scale, np.inf)
-        solve1 = ca.Function("prbcas_newton_solve", [z0, w], [z_end, Its, residual],
-                             ["z0", "w"], ["z", "iterations", "residual"])
+        solve1 = ca.Function("prbcas_newton_solve", [z0, w], [z_end, Its, residual, compression, gap],
+                             ["z0", "w"], ["z", "iterations", "residual", "compression", "gap"])
         # One load of a sweep: the guess is the secant predictor z1 + γ(z1 − z2) along the last two
         # solved loads (w1 → w), with γ the projection of the wrench step on the previous one
         # (forces scaled by S to moment units; γ = 0 when there is no previous step).
@@ -232,24 +319,24 @@ class NewtonEngine:
         den = ca.dot(d0, d0)
         gamma = ca.if_else(den > 0, ca.fmin(ca.fmax(ca.dot(d1, d0) / ca.fmax(den, 1e-300), 0), 2), 0)
         gamma = gamma if opts.predict else ca.MX(0)
-        z_s, it_s, res_s = solve1(z1 + gamma * (z1 - z2), w)
-        step_load = ca.Function("prbcas_newton_sweep_step", [z1, z2, w1, w2, w], [z_s, z1, w, w1, it_s, res_s])
+        z_s, it_s, res_s, comp_s, gap_s = solve1(z1 + gamma * (z1 - z2), w)
+        step_load = ca.Function("prbcas_newton_sweep_step", [z1, z2, w1, w2, w],
+                                [z_s, z1, w, w1, it_s, res_s, comp_s, gap_s])
         # The sweeps over 2, 4, … loads are built on first use (one solve_beam needs none of them).
-        self._blocks = {1: solve1, "sweep1": step_load}
-        self._sweep1 = step_load
+        return {1: solve1, "sweep1": step_load}
 
     def _sweep_block(self, size: int) -> ca.Function:
         """The sweep Function over ``size`` loads (a power of two), built on first use."""
         f = self._blocks.get(size)
         if f is None:
-            f = self._sweep1.mapaccum(f"prbcas_newton_sweep{size}", size, [0, 1, 2, 3], [0, 1, 2, 3])
+            f = self._vm.get(size) or _sweep_of(self._vm["sweep1"], size)
             self._vm[size] = self._blocks[size] = f
         return f
 
     # -- evaluation ----------------------------------------------------------------------------
     def solve(self, z0: np.ndarray, w: np.ndarray):
         """One load from guess ``z0``: (z, iterations, relative residual)."""
-        z, it, res = self._blocks[1](z0, w)
+        z, it, res, _, _ = self._blocks[1](z0, w)
         return z.full().ravel(), int(it), float(res)
 
     def sweep(self, z0: np.ndarray, W: np.ndarray, history=None):
@@ -266,7 +353,9 @@ class NewtonEngine:
 
         Returns
         -------
-        Z (B×n), iterations (B,), residual (B,)
+        Z (B×n), iterations (B,), residual (B,), compression (B,), gap (B,)
+            The last two are what :meth:`Collocation.unstable` and :meth:`Collocation.resolution_gap`
+            would compute from Z and W (same formulas, evaluated in the graph: no second pass).
         """
         B = W.shape[0]
         block = self.options.block
@@ -279,9 +368,9 @@ class NewtonEngine:
         else:
             w0, z_prev, w_prev = history
         f = self._sweep_block(size) if size > 1 else self._sweep_single()
-        Z, _, _, _, It, R = self._evaluate(f, (z0, z_prev, w0, w_prev, Wp.T))
+        Z, _, _, _, It, R, C, G = self._evaluate(f, (z0, z_prev, w0, w_prev, Wp.T))
         n = self.col.n_unknowns
-        return Z.reshape(size, n)[:B], It[:B].astype(int), R[:B]
+        return Z.reshape(size, n)[:B], It[:B].astype(int), R[:B], C[:B], G[:B]
 
     def _evaluate(self, f: ca.Function, inputs) -> list[np.ndarray]:
         """Outputs of ``f`` as flat NumPy arrays (column-major), through a CasADi function buffer.
@@ -310,7 +399,7 @@ class NewtonEngine:
         return [o.copy() for o in outs]
 
     def _sweep_single(self):
-        return self._blocks.get("sweep1", self._sweep1)
+        return self._blocks["sweep1"]
 
     # -- compilation ---------------------------------------------------------------------------
     def use_compiled(self, build: bool = True) -> bool:
@@ -326,14 +415,19 @@ class NewtonEngine:
             return False  # looked before: nothing cached, and not asked to build
         if not build and not _any_cached_engine():
             return False  # nothing to load: skip building every sweep size and generating their C
-        for b in self.block_sizes[1:]:  # the library holds every sweep size
-            self._sweep_block(b)
-        self._vm = {key: self._vm[key] for key in [1, "sweep1", *self.block_sizes[1:]]}
-        target, ready = compile_functions(list(self._vm.values()), "prbcas_engine", build=build)
+        if self._for_c is None:
+            # Scalar gradient and Hessian where their SX graphs stay small; the library holds every
+            # sweep size.
+            small = self.structured and self.col.n_unknowns <= self.col.DENSE_LIMIT
+            graph = self._build(ca.SX) if small else {key: self._vm[key] for key in (1, "sweep1")}
+            for b in self.block_sizes[1:]:
+                graph[b] = _sweep_of(graph["sweep1"], b)
+            self._for_c = graph
+        target, ready = compile_functions(list(self._for_c.values()), "prbcas_engine", build=build)
         self._target = target
         if not ready:
             return False
-        blocks = load_compiled(self._vm, target)
+        blocks = load_compiled(self._for_c, target)
         if blocks is None:
             return False
         self._blocks = blocks
@@ -344,6 +438,56 @@ class NewtonEngine:
         """Switch back to CasADi's virtual machine."""
         self._blocks = dict(self._vm)
         self.compiled_path = None
+
+
+def _envelope_ldl(h_sp: ca.Sparsity) -> ca.Function:
+    """(H, g) → H⁻¹g by LDLᵀ without pivoting, written out as scalar (SX) code on the envelope of H.
+
+    Row i of the collocation Hessian is nonzero from the first node of its interval on, and LDLᵀ
+    fills in nothing outside that envelope, so the factorisation costs Σᵢ (i − firstᵢ)² ≈ K·d³/3
+    operations: straight-line code several times faster, once compiled, than a general sparse
+    LDLᵀ. Like CasADi's 'ldl' it does not pivot: a zero pivot gives a non-finite step, which the
+    iteration treats as a failure.
+    """
+    n = h_sp.size1()
+    rows, cols = (np.asarray(v) for v in h_sp.get_triplet())
+    first = np.arange(n)
+    np.minimum.at(first, np.maximum(rows, cols), np.minimum(rows, cols))
+    first = np.minimum.accumulate(first[::-1])[::-1]  # an envelope: first is non-decreasing
+    H, g = ca.SX.sym("H", h_sp), ca.SX.sym("g", n)
+    lower = {(int(r), int(c)): H[int(r), int(c)] for r, c in zip(rows, cols) if r >= c}
+    L, D = {}, [None] * n
+    for i in range(n):
+        for j in range(first[i], i):
+            acc = lower.get((i, j), 0)
+            for k in range(max(first[i], first[j]), j):
+                acc -= L[i, k] * L[j, k] * D[k]
+            L[i, j] = acc / D[j]
+        acc = lower.get((i, i), 0)
+        for k in range(first[i], i):
+            acc -= L[i, k] * L[i, k] * D[k]
+        D[i] = acc
+    y = [None] * n
+    for i in range(n):  # L y = g
+        acc = g[i]
+        for k in range(first[i], i):
+            acc -= L[i, k] * y[k]
+        y[i] = acc
+    below = [[] for _ in range(n)]  # rows j > i of column i inside the envelope
+    for (i, j) in L:
+        below[j].append(i)
+    x = [None] * n
+    for i in reversed(range(n)):  # D Lᵀ x = y
+        acc = y[i] / D[i]
+        for j in below[i]:
+            acc -= L[j, i] * x[j]
+        x[i] = acc
+    return ca.Function("prbcas_ldl_solve", [H, g], [ca.vertcat(*x)])
+
+
+def _sweep_of(step_load: ca.Function, size: int) -> ca.Function:
+    """The sweep over ``size`` consecutive loads: ``step_load`` accumulated along them."""
+    return step_load.mapaccum(f"prbcas_newton_sweep{size}", size, [0, 1, 2, 3], [0, 1, 2, 3])
 
 
 def _any_cached_engine() -> bool:

@@ -200,7 +200,8 @@ def unloaded_outcome(sv: Solvers) -> Outcome:
     return sv.col.cached(("unloaded", sv.options), build)
 
 
-def check_accepted(sv: Solvers, Z, W, success, status, messages, used, stability: bool = True) -> None:
+def check_accepted(sv: Solvers, Z, W, success, status, messages, used, stability: bool = True,
+                   gap: np.ndarray | None = None) -> None:
     """A-posteriori checks of the converged loads, in place: resolution, then stability.
 
     * The mesh must resolve the deformation (:meth:`Collocation.resolution_gap` <=
@@ -210,6 +211,9 @@ def check_accepted(sv: Solvers, Z, W, success, status, messages, used, stability
       is re-solved by IPOPT, a minimiser (:func:`stabilise`), and fails as :attr:`Status.UNSTABLE`
       if no stable equilibrium is found. ``stability=False`` skips this check, for callers that
       made it already (the sweep checks each load before it seeds the next).
+
+    ``gap`` (one per row of Z, NaN where unknown) is the resolution gap where already computed (the
+    Newton engine reports it); the other converged rows get :meth:`Collocation.resolution_gap`.
     """
     col = sv.col
     idx = np.flatnonzero(success)
@@ -217,7 +221,13 @@ def check_accepted(sv: Solvers, Z, W, success, status, messages, used, stability
         return
     S = col.beam.length
     tol = sv.options.resolution_tol
-    gap = col.resolution_gap(Z[idx])
+    if gap is None:
+        gap = col.resolution_gap(Z[idx])
+    else:
+        gap = np.asarray(gap, dtype=float)[idx]
+        missing = ~np.isfinite(gap)
+        if missing.any():
+            gap[missing] = col.resolution_gap(Z[idx[missing]])
     for q, g in zip(idx[gap > tol * S], gap[gap > tol * S]):
         success[q] = False
         status[q] = Status.MESH_TOO_COARSE

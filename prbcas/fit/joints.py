@@ -69,10 +69,11 @@ def inverse_kinematics(points) -> np.ndarray:
     points = np.asarray(points, dtype=float)
     if points.shape[-1] not in (2, 3) or points.ndim < 2:
         raise ValueError(f"points must be (..., n+1, 2) or (..., n+1, 3) arrays, got shape {points.shape}")
-    d = np.diff(points[..., :2], axis=-2)
-    chord = np.arctan2(d[..., 1], d[..., 0])
+    coords = np.moveaxis(points, -1, 0)  # x, y (, θ) as (..., n+1) arrays: unit-stride differences
+    x, y = coords[0], coords[1]
+    chord = np.arctan2(y[..., 1:] - y[..., :-1], x[..., 1:] - x[..., :-1])
     if points.shape[-1] == 3:
-        tangent = points[..., 2]
+        tangent = coords[2]
         middle = 0.5 * (tangent[..., 1:] + tangent[..., :-1])
         theta = chord + 2 * np.pi * np.round((middle - chord) / (2 * np.pi))
     else:
