@@ -986,6 +986,18 @@ def test_a_truncated_cached_library_is_rebuilt_never_loaded(tmp_path, monkeypatc
     assert not compiled.verified(lib)
 
 
+def test_a_recipe_entry_naming_another_file_is_ignored(tmp_path, monkeypatch):
+    """A recipe entry is trusted only to name a verified engine library in the cache folder itself."""
+    from prbcas.elastica import compiled
+
+    monkeypatch.setenv("PRBCAS_CACHE_DIR", str(tmp_path))
+    (tmp_path / "secret.so").write_bytes(b"x")
+    for text in ("../secret.so", "/etc/passwd", "prbcas_engine_missing.so", "secret.so", "\xff\xfe"):
+        (tmp_path / "prbcas_engine_recipe_abc.txt").write_text(text, encoding="latin-1")
+        assert compiled.recipe_library("prbcas_engine", "abc") is None, text
+    assert compiled.recipe_library("prbcas_engine", "nothing-recorded") is None
+
+
 @pytest.mark.parametrize("where", ["cache dir is a file", "no home directory"])
 def test_an_unusable_cache_falls_back_to_the_vm_with_one_notice(tmp_path, monkeypatch, capsys, where):
     """Issue: PRBCAS_CACHE_DIR set to a file, or HOME=/proc/self/nohome → FileExistsError/FileNotFoundError."""

@@ -135,6 +135,18 @@ def test_compiled_engine_equals_virtual_machine(tmp_path, monkeypatch):
     assert other.use_compiled(build=False)
 
 
+def test_engine_recipes_tell_engines_apart(ctr):
+    """The cache key that skips code generation must differ wherever the generated code would."""
+    col = discretise(ctr)
+    same = newton.NewtonEngine(col)._recipe()
+    assert newton.NewtonEngine(col)._recipe() == same
+    others = {newton.NewtonEngine(col, prbcas.NewtonOptions(abstol=1e-11))._recipe(),
+              newton.NewtonEngine(discretise(ctr, prbcas.Mesh(16, 6)))._recipe(),
+              newton.NewtonEngine(discretise(prbcas.Beam(length=ctr.length, EI=2 * float(ctr.EI(0.0)),
+                                                         curvature=float(ctr.curvature(0.0)))))._recipe()}
+    assert same not in others and len(others) == 3
+
+
 def test_no_compiler_falls_back_to_the_virtual_machine(tmp_path, monkeypatch):
     monkeypatch.setenv("PRBCAS_CACHE_DIR", str(tmp_path))  # empty cache
     monkeypatch.setattr(compiled, "compiler", lambda: None)

@@ -42,6 +42,7 @@ Every tolerance and budget comes from a :class:`prbcas.options.NewtonOptions` gi
 
 from __future__ import annotations
 
+import hashlib
 import os
 from pathlib import Path
 
@@ -49,8 +50,10 @@ import casadi as ca
 import numpy as np
 
 from ..options import NewtonOptions
+from . import collocation as collocation_module
+from . import compiled as compiled_module
 from .collocation import Collocation, load_hessian_operator
-from .compiled import cache_dir, compile_functions, load_compiled, verified
+from .compiled import compile_functions, load_compiled, recipe_library
 
 
 class NewtonEngine:
@@ -84,7 +87,6 @@ class NewtonEngine:
         self._blocks = dict(self._vm)
         self._for_c: dict | None = None
         self.compiled_path: Path | None = None
-        self._target: Path | None = None
         self._buffers: dict = {}  # per Function: its CasADi buffer and NumPy arrays (see _evaluate)
 
     # -- the Newton system ---------------------------------------------------------------------
@@ -406,33 +408,52 @@ class NewtonEngine:
         """Switch to the compiled Functions: load them from the cache, or (``build``) compile them.
 
         Returns True when the compiled engine is in use; False (and the virtual machine stays in
-        use) when no compiler is found, ``build`` is False and nothing is cached, or compiling or
-        loading fails (:mod:`prbcas.elastica.compiled`).
+        use) when no compiler is found, ``build`` is False and no library of this engine's recipe
+        (:meth:`_recipe`) is cached, or compiling or loading fails (:mod:`prbcas.elastica.compiled`).
         """
         if self.compiled_path is not None:
             return True
-        if self._target is not None and not build and not verified(self._target):
-            return False  # looked before: nothing cached, and not asked to build
-        if not build and not _any_cached_engine():
-            return False  # nothing to load: skip building every sweep size and generating their C
-        if self._for_c is None:
-            # Scalar gradient and Hessian where their SX graphs stay small; the library holds every
-            # sweep size.
-            small = self.structured and self.col.n_unknowns <= self.col.DENSE_LIMIT
-            graph = self._build(ca.SX) if small else {key: self._vm[key] for key in (1, "sweep1")}
-            for b in self.block_sizes[1:]:
-                graph[b] = _sweep_of(graph["sweep1"], b)
-            self._for_c = graph
-        target, ready = compile_functions(list(self._for_c.values()), "prbcas_engine", build=build)
-        self._target = target
-        if not ready:
-            return False
-        blocks = load_compiled(self._for_c, target)
+        recipe = self._recipe()
+        target = recipe_library("prbcas_engine", recipe)  # built before: no code generated at all
+        if target is None:
+            if not build:
+                return False
+            if self._for_c is None:
+                # Scalar gradient and Hessian where their SX graphs stay small; the library holds
+                # every sweep size.
+                small = self.structured and self.col.n_unknowns <= self.col.DENSE_LIMIT
+                graph = self._build(ca.SX) if small else {key: self._vm[key] for key in (1, "sweep1")}
+                for b in self.block_sizes[1:]:
+                    graph[b] = _sweep_of(graph["sweep1"], b)
+                self._for_c = graph
+            target, ready = compile_functions(list(self._for_c.values()), "prbcas_engine", recipe=recipe)
+            if not ready:
+                return False
+        names = {1: "prbcas_newton_solve", "sweep1": "prbcas_newton_sweep_step",
+                 **{b: f"prbcas_newton_sweep{b}" for b in self.block_sizes[1:]}}
+        blocks = load_compiled(names, target)
         if blocks is None:
             return False
         self._blocks = blocks
         self.compiled_path = target
         return True
+
+    def _recipe(self) -> str:
+        """A digest of everything the compiled Functions are built from: this engine's and the
+        collocation's code, CasADi's version, the options, and the collocation's data (operators,
+        weights, stiffness and curvature at the Gauss points). Equal recipes give equal C code."""
+        col = self.col
+        h = hashlib.sha256(ca.__version__.encode())
+        for module in (__file__, collocation_module.__file__, compiled_module.__file__):
+            h.update(Path(module).read_bytes())
+        h.update(repr((self.options, self.block_sizes, self.structured, col.n_unknowns, col.DENSE_LIMIT,
+                       col.beam.length, col.EI_scale)).encode())
+        for op in (col.theta_operator, col.dtheta_operator, col.check_operator):
+            h.update(np.asarray(op.nonzeros()).tobytes())
+            h.update(np.asarray(op.sparsity().colind() + op.sparsity().row()).tobytes())
+        for a in (col.quad_w, col.EI_quad, col.kappa_quad, col.check_weights, col.z_unloaded):
+            h.update(np.ascontiguousarray(a, dtype=float).tobytes())
+        return h.hexdigest()[:32]
 
     def use_vm(self) -> None:
         """Switch back to CasADi's virtual machine."""
@@ -490,21 +511,15 @@ def _sweep_of(step_load: ca.Function, size: int) -> ca.Function:
     return step_load.mapaccum(f"prbcas_newton_sweep{size}", size, [0, 1, 2, 3], [0, 1, 2, 3])
 
 
-def _any_cached_engine() -> bool:
-    """Whether the compiled-engine cache holds any engine library at all (a cheap first look)."""
-    try:
-        return any(cache_dir().glob("prbcas_engine_*.so"))
-    except OSError:
-        return False
-
-
 def choose_compiled(eng: NewtonEngine, n_loads: int, compiled: bool | None) -> None:
     """Apply the compile policy: True compiles (if it can), False keeps the VM, None decides.
 
     With None (auto) the environment variable ``PRBCAS_COMPILE`` (``1``/``0``) decides if set;
-    otherwise a cached library is used when present, and one is built when ``n_loads`` is at
-    least ``options.compile_from_loads`` (compiling takes about 1.3 s; the VM costs about 1.7 times as
-    much per load, so a compile pays from some 50 000 loads of one beam, or on reuse of the cache).
+    otherwise a cached library is used when present (found by its recipe, without generating
+    code), and one is built when ``n_loads`` is at least ``options.compile_from_loads``. Measured on
+    the CTR tube's default mesh: compiling takes about 3.6 s and saves about 30 µs per load (the VM
+    costs about 2.5 times as much), so one compile pays from some 100 000 loads of one beam, or from
+    the second run that finds it in the cache.
     """
     if compiled is None:
         env = os.environ.get("PRBCAS_COMPILE", "").strip().lower()
