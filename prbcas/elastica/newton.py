@@ -14,12 +14,16 @@ storage is O(K)), and checks the structure against CasADi's automatic derivative
 point; if it does not hold, it uses those derivatives as they are. The Newton iteration on this
 system is written as CasADi MX:
 
-* one Newton iteration, as CasADi's 'newton' rootfinder does it: stop when ‖∇Π_h‖∞ <= ``abstol``
-  (then take that last, already factorised, step as a polish, so the result sits at round-off
-  level) or when ‖Δz‖∞ <= ``abstol_step``; otherwise step with the rootfinder's backtracking line
-  search (accept z − αΔz when ‖∇Π_h‖∞ drops to (1 − α/2) of its value, halve α otherwise); a full
-  step that reaches ``abstol`` is accepted too, since near round-off the gradient need not halve
-  any more. The state carries z, ∇Π_h(z) and the load coefficients c(z), evaluated together at
+* one Newton iteration, as CasADi's 'newton' rootfinder does it: step with the rootfinder's
+  backtracking line search (accept z − αΔz when ‖∇Π_h‖∞ drops to (1 − α/2) of its value, halve α
+  otherwise; a full step that reaches ``abstol`` is accepted too, since near round-off the gradient
+  need not halve any more), stop when ‖∇Π_h‖∞ <= ``abstol`` or ‖Δz‖∞ <= ``abstol_step``. A
+  converged iterate is polished by one more step so that the result sits at round-off level: with
+  the factorisation of the step that reached it (a chord step, whose error is O(‖Δz‖) times the
+  already tiny one), or, for a guess that is within ``abstol`` already, with its own. An
+  iteration is one Newton step with its factorisation; a chord polish belongs to the step it
+  follows. The state carries z, ∇Π_h(z) and the load
+  coefficients c(z), evaluated together at
   each new iterate (one sine-cosine pair per Gauss point serves both), from which the direction
   assembles ∇²Π_h and factorises it by LDLᵀ without pivoting;
 * the iteration loop: ``mapaccum`` stages (3, 5, then the rest of ``max_iter``) whose body is an
@@ -116,25 +120,30 @@ class NewtonEngine:
             dBd = col.dtheta_operator[:, 1:]
             stiff = omega * np.asarray(col.EI_quad, dtype=float)
             kappa = np.asarray(col.kappa_quad, dtype=float)
-            BTd, dBTd = Bd.T, dBd.T
 
             # fx sin θ − fy cos θ = f sin(θ − ψ) and fx cos θ + fy sin θ = f cos(θ − ψ), f = |(fx, fy)|,
-            # ψ = atan2(fy, fx): one trigonometric call per Gauss point and evaluation.
-            def shifted(zz, ww):
-                f, psi = ca.norm_2(ww[:2]), ca.atan2(ww[1], ww[0])
-                return f, ca.mtimes(Bd, zz) - psi
+            # ψ = atan2(fy, fx): one trigonometric call per Gauss point and evaluation. θ and θ′ come
+            # from one stacked operator [B; B′], and the gradient from its transpose (two sparse
+            # products per gradient instead of four).
+            stacked = ca.vertcat(Bd, dBd)
+            stacked_T = stacked.T
+            n_q = omega.size
 
-            def grad_from(zz, ww, f, sin_t):
-                return (ca.mtimes(dBTd, stiff * (ca.mtimes(dBd, zz) - kappa))
-                        + ca.mtimes(BTd, (omega * f) * sin_t) - ww[2] * e_N)
+            def shifted(zz, ww):  # f, θ − ψ and θ′ at the Gauss points
+                f, psi = ca.norm_2(ww[:2]), ca.atan2(ww[1], ww[0])
+                both = ca.mtimes(stacked, zz)
+                return f, both[:n_q] - psi, both[n_q:]
+
+            def grad_from(ww, f, dth, sin_t):
+                return ca.mtimes(stacked_T, ca.vertcat((omega * f) * sin_t, stiff * (dth - kappa))) - ww[2] * e_N
 
             def grad(zz, ww):
-                f, t = shifted(zz, ww)
-                return grad_from(zz, ww, f, ca.sin(t))
+                f, t, dth = shifted(zz, ww)
+                return grad_from(ww, f, dth, ca.sin(t))
 
             def grad_curv(zz, ww):
-                f, t = shifted(zz, ww)
-                return grad_from(zz, ww, f, ca.sin(t)), (omega * f) * ca.cos(t)
+                f, t, dth = shifted(zz, ww)
+                return grad_from(ww, f, dth, ca.sin(t)), (omega * f) * ca.cos(t)
 
             def assemble(c):
                 return type(c)(Hsp, H0_nz + ca.mtimes(Md, c))
@@ -144,12 +153,12 @@ class NewtonEngine:
                 return g, assemble(c)
 
             def final(zz, ww):  # cos θ, sin θ by rotating the gradient's pair: no second trigonometry
-                f, t = shifted(zz, ww)
+                f, t, dth = shifted(zz, ww)
                 cos_t, sin_t = ca.cos(t), ca.sin(t)
                 psi = ca.atan2(ww[1], ww[0])
                 cos_th = cos_t * ca.cos(psi) - sin_t * ca.sin(psi)
                 sin_th = sin_t * ca.cos(psi) + cos_t * ca.sin(psi)
-                return (grad_from(zz, ww, f, sin_t),
+                return (grad_from(ww, f, dth, sin_t),
                         *self._checks(zz, ww, (omega * f) * cos_t, cos_th, sin_th))
 
             # The structure must reproduce CasADi's derivatives of the collocation's energy.
@@ -212,17 +221,19 @@ class NewtonEngine:
         if inner is ca.SX:
             final_out = [ca.cse(e) for e in final_out]
         final = ca.Function("prbcas_final", [zi, wi], final_out)  # ∇Π_h, compression, gap
-        # The Newton direction (h, g) → ∇²Π_h⁻¹ g: assembly and LDLᵀ, one SX Function when compiled.
+        # The factorisation F of ∇²Π_h (assembled from h) and solves with it: envelope LDLᵀ written
+        # out in SX when compiled (F holds L and D), CasADi's sparse 'ldl' in the VM (F holds the
+        # nonzeros of ∇²Π_h, factorised by each solve).
         hs = inner.sym("h", n_h)
         H_of = self._assemble(hs)
         if inner is ca.SX:
-            gs = ca.SX.sym("g", n)
-            direction = ca.Function("prbcas_direction", [hs, gs],
-                                    [ca.cse(_envelope_ldl(H_of.sparsity())(H_of, gs))])
+            factor_H, solve_F = _envelope_ldl(H_of.sparsity())
+            factor = ca.Function("prbcas_factor", [hs], [ca.cse(factor_H(H_of))])
         else:
-            hm, gm = ca.MX.sym("h", n_h), ca.MX.sym("g", n)
-            H_fun = ca.Function("prbcas_hessian", [hs], [H_of])
-            direction = ca.Function("prbcas_direction", [hm, gm], [ca.solve(H_fun(hm), gm, "ldl")])
+            factor = ca.Function("prbcas_factor", [hs], [H_of.nz[:]])
+            Fm, gm = ca.MX.sym("F", H_of.nnz()), ca.MX.sym("g", n)
+            solve_F = ca.Function("prbcas_solve", [Fm, gm], [ca.solve(ca.MX(H_of.sparsity(), Fm), gm, "ldl")])
+        n_F = factor.nnz_out(0)
         w = ca.MX.sym("w", 3)
 
         def abstol(ww):  # the problem's one residual scale (Collocation.residual_scale)
@@ -249,37 +260,53 @@ class NewtonEngine:
         z_bt = ca.if_else(acc_end, za - a_end * dza, za)
         backtrack = ca.Function("prbcas_backtrack", [za, dza, wa, g0], [z_bt, *ghfun(z_bt, wa), acc_end])
 
-        # One Newton iteration on the state (z, g = ∇Π_h(z), H = ∇²Π_h(z), done, iterations): the
-        # gradient and Hessian of a new iterate are evaluated together (one sine-cosine pair per
-        # Gauss point), since every iterate needs both, and the converged one its Hessian for the polish.
-        zz, gg, hh, ww = sym("z", n), sym("g", n), sym("H", n_h), sym("w", 3)
+        # One Newton iteration on the state (z, g = ∇Π_h(z), h = what ∇²Π_h(z) needs, done,
+        # iterations): the gradient and load coefficients of a new iterate are evaluated together
+        # (one sine-cosine pair per Gauss point), since every iterate needs both.
+        zz, gg, hh, ww = sym("z", n), sym("g", n), sym("h", n_h), sym("w", 3)
         g_inf = ca.mmax(ca.fabs(gg))
         conv = g_inf <= abstol(ww)
-        dz = direction(hh, gg)
+        F = factor(hh)
+        dz = solve_F(F, gg)
         small = ca.mmax(ca.fabs(dz)) <= opts.abstol_step
         dz_sum = ca.sum1(ca.fabs(dz))
         dz_finite = ca.logic_and(dz_sum == dz_sum, dz_sum < np.inf)
         # Not converged: the full step if it halves ‖∇Π_h‖∞ (its gradient is carried to the next
-        # iteration), else the backtracking search; converged: polish with the factorised step;
-        # vanishing step: stay. Only the branch taken is evaluated.
-        bt_z, bt_g, bt_H = sym("bz", n), sym("bg", n), sym("bH", n_h)
-        bt_in = [za, dza, wa, g0, bt_z, bt_g, bt_H]
-        keep_full = ca.Function("prbcas_keep_full", bt_in, [bt_z, bt_g, bt_H, 1])
+        # iteration), else the backtracking search; converged (the guess itself): polish with the
+        # factorised step; vanishing step: stay. Only the branch taken is evaluated.
+        bt_z, bt_g, bt_h = sym("bz", n), sym("bg", n), sym("bh", n_h)
+        bt_in = [za, dza, wa, g0, bt_z, bt_g, bt_h]
+        keep_full = ca.Function("prbcas_keep_full", bt_in, [bt_z, bt_g, bt_h, 1])
         go_back = ca.Function("prbcas_go_back", bt_in, backtrack(za, dza, wa, g0))
         choose = ca.Function.if_else("prbcas_choose_step", keep_full, go_back)
+        Fa = sym("F", n_F)
         z_full = za - dza
-        g_full, H_full = ghfun(z_full, wa)
+        g_full, h_full = ghfun(z_full, wa)
         # (also accepted when it reaches the tolerance: near round-off, |∇Π_h| need not halve any more)
         g_full_inf = ca.mmax(ca.fabs(g_full))
         accept_full = ca.logic_or(g_full_inf <= 0.5 * g0, g_full_inf <= abstol(wa))
-        z_ls, g_ls, H_ls, ok_ls = choose(accept_full, za, dza, wa, g0, z_full, g_full, H_full)
-        c_conv, c_fin, g_in, H_in = sym("conv"), sym("finite"), sym("g", n), sym("H", n_h)
-        br_in = [za, dza, wa, g0, g_in, H_in, c_conv, c_fin]
-        advance = ca.Function("prbcas_newton_advance", br_in, [z_ls, g_ls, H_ls, ca.logic_not(ok_ls)])
+        z_ls, g_ls, h_ls, ok_ls = choose(accept_full, za, dza, wa, g0, z_full, g_full, h_full)
+        # A full step that reaches the tolerance is polished at once with the factorisation it was
+        # taken with (a chord step: its error is O(‖Δz‖) times the already tiny one), instead of a
+        # further iteration that would factorise again only to polish.
+        pz, pg = sym("z", n), sym("g", n)
+        delta = solve_F(Fa, pg)
+        d_sum = ca.sum1(ca.fabs(delta))
+        polished = ca.if_else(ca.logic_and(d_sum == d_sum, d_sum < np.inf), pz - delta, pz)
+        polish = ca.Function.if_else("prbcas_polish",  # (if_else: the Function for true first)
+                                     ca.Function("prbcas_chord_polish", [pz, pg, Fa], [polished]),
+                                     ca.Function("prbcas_no_polish", [pz, pg, Fa], [pz]))
+        converged_full = ca.logic_and(accept_full, g_full_inf <= abstol(wa))
+        z_out = polish(converged_full, z_ls, g_ls, Fa)
+        c_conv, c_fin, g_in, h_in = sym("conv"), sym("finite"), sym("g", n), sym("h", n_h)
+        br_in = [za, dza, wa, g0, g_in, h_in, c_conv, c_fin, Fa]
+        advance = ca.Function("prbcas_newton_advance", br_in,
+                              [z_out, g_ls, h_ls, ca.logic_or(ca.logic_not(ok_ls), converged_full)])
         finish = ca.Function("prbcas_newton_finish", br_in,
-                             [ca.if_else(ca.logic_and(c_conv, c_fin), za - dza, za), g_in, H_in, 1])
+                             [ca.if_else(ca.logic_and(c_conv, c_fin), za - dza, za), g_in, h_in, 1])
         branch = ca.Function.if_else("prbcas_newton_branch", finish, advance)
-        z_next, g_next, h_next, stop = branch(ca.logic_or(conv, small), zz, dz, ww, g_inf, gg, hh, conv, dz_finite)
+        z_next, g_next, h_next, stop = branch(ca.logic_or(conv, small), zz, dz, ww, g_inf, gg, hh, conv,
+                                              dz_finite, F)
         step = ca.Function("prbcas_newton_step", [zz, gg, hh, ww], [z_next, g_next, h_next, stop])
         skip = ca.Function("prbcas_newton_idle", [zz, gg, hh, ww], [zz, gg, hh, 1])
         switch = ca.Function.if_else("prbcas_newton_switch", skip, step)
@@ -461,8 +488,9 @@ class NewtonEngine:
         self.compiled_path = None
 
 
-def _envelope_ldl(h_sp: ca.Sparsity) -> ca.Function:
-    """(H, g) → H⁻¹g by LDLᵀ without pivoting, written out as scalar (SX) code on the envelope of H.
+def _envelope_ldl(h_sp: ca.Sparsity) -> tuple[ca.Function, ca.Function]:
+    """LDLᵀ without pivoting on the envelope of H, written out as scalar (SX) code: the Functions
+    H → F (the factors L and D as one vector) and (F, g) → H⁻¹g.
 
     Row i of the collocation Hessian is nonzero from the first node of its interval on, and LDLᵀ
     fills in nothing outside that envelope, so the factorisation costs Σᵢ (i − firstᵢ)² ≈ K·d³/3
@@ -475,7 +503,8 @@ def _envelope_ldl(h_sp: ca.Sparsity) -> ca.Function:
     first = np.arange(n)
     np.minimum.at(first, np.maximum(rows, cols), np.minimum(rows, cols))
     first = np.minimum.accumulate(first[::-1])[::-1]  # an envelope: first is non-decreasing
-    H, g = ca.SX.sym("H", h_sp), ca.SX.sym("g", n)
+    entries = [(i, j) for i in range(n) for j in range(first[i], i)]  # L below the diagonal
+    H = ca.SX.sym("H", h_sp)
     lower = {(int(r), int(c)): H[int(r), int(c)] for r, c in zip(rows, cols) if r >= c}
     L, D = {}, [None] * n
     for i in range(n):
@@ -488,22 +517,27 @@ def _envelope_ldl(h_sp: ca.Sparsity) -> ca.Function:
         for k in range(first[i], i):
             acc -= L[i, k] * L[i, k] * D[k]
         D[i] = acc
+    factor = ca.Function("prbcas_ldl_factor", [H], [ca.vertcat(*[L[e] for e in entries], *D)])
+
+    F, g = ca.SX.sym("F", len(entries) + n), ca.SX.sym("g", n)
+    Ls = {e: F[q] for q, e in enumerate(entries)}
+    Ds = [F[len(entries) + i] for i in range(n)]
     y = [None] * n
     for i in range(n):  # L y = g
         acc = g[i]
         for k in range(first[i], i):
-            acc -= L[i, k] * y[k]
+            acc -= Ls[i, k] * y[k]
         y[i] = acc
     below = [[] for _ in range(n)]  # rows j > i of column i inside the envelope
-    for (i, j) in L:
+    for (i, j) in entries:
         below[j].append(i)
     x = [None] * n
     for i in reversed(range(n)):  # D Lᵀ x = y
-        acc = y[i] / D[i]
+        acc = y[i] / Ds[i]
         for j in below[i]:
-            acc -= L[j, i] * x[j]
+            acc -= Ls[j, i] * x[j]
         x[i] = acc
-    return ca.Function("prbcas_ldl_solve", [H, g], [ca.vertcat(*x)])
+    return factor, ca.Function("prbcas_ldl_solve", [F, g], [ca.vertcat(*x)])
 
 
 def _sweep_of(step_load: ca.Function, size: int) -> ca.Function:
