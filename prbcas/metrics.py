@@ -134,12 +134,13 @@ def evaluate(model: PRBModel, beam: Beam, loads=None, solution: BatchSolution | 
     if len(good) == 0:
         raise ValueError("every continuum solve failed; no errors can be computed")
     W = good.loads.wrenches
-    tips = good.tips
     S = float(beam.length)
 
     # Continuum IK at the model's joints: the guess for the equilibrium and the measured deflection.
+    # The shape is x, y, θ (the tangent puts each chord angle on its branch); the tips come with it,
+    # from the same quadrature sums.
     s = model_joint_arc_lengths(model, S)
-    points = good.shape(s)  # x, y, θ: the tangent puts each chord angle on its branch
+    points, tips = good.collocation.shape(good.Z, s, tips=True)
     points[:, 0, :2] = (model.base_length, 0.0)  # joint 1 ends the rigid base segment, which stays on the x axis
     phi_ik = inverse_kinematics(points)
     eq = model.equilibrium(W, guess=phi_ik)

@@ -22,10 +22,9 @@ system is written as CasADi MX:
   the factorisation of the step that reached it (a chord step, whose error is O(‖Δz‖) times the
   already tiny one), or, for a guess that is within ``abstol`` already, with its own. An
   iteration is one Newton step with its factorisation; a chord polish belongs to the step it
-  follows. The state carries z, ∇Π_h(z) and the load
-  coefficients c(z), evaluated together at
-  each new iterate (one sine-cosine pair per Gauss point serves both), from which the direction
-  assembles ∇²Π_h and factorises it by LDLᵀ without pivoting;
+  follows. The state carries z, ∇Π_h(z) and the load coefficients c(z), evaluated together at
+  each new iterate (one sine-cosine pair per Gauss point serves both); ∇²Π_h is assembled from c
+  and factorised by LDLᵀ without pivoting;
 * the iteration loop: ``mapaccum`` stages (3, 5, then the rest of ``max_iter``) whose body is an
   ``if_else`` switch, so finished loads cost nothing more;
 * the load sweep: a ``mapaccum`` over B consecutive loads of the continuation order, each starting
@@ -86,7 +85,7 @@ class NewtonEngine:
         self.g_scale = col.EI_scale / S
         self._grad, self._grad_curv, self._assemble, self._final, self.structured = self._system()
         # The virtual machine's graph: sparse MX products (fast to interpret); the compiled one is
-        # built on first use (:meth:`use_compiled`), with scalar SX gradient and Hessian.
+        # built on first use (:meth:`use_compiled`), with scalar SX code inside.
         self._vm = self._build(ca.MX)
         self._blocks = dict(self._vm)
         self._for_c: dict | None = None
@@ -320,7 +319,7 @@ class NewtonEngine:
         state = [z0, *ghfun(z0, w), ca.MX(0), ca.MX(0)]
         for k, count in enumerate((3, 5, opts.max_iter - 8)):
             loop = iteration.mapaccum(f"prbcas_newton_loop{count}", count, [0, 1, 2, 3, 4], [0, 1, 2, 3, 4])
-            s_in = [sym("z", n), sym("g", n), sym("H", n_h), sym("done"), sym("it"), w]
+            s_in = [sym("z", n), sym("g", n), sym("h", n_h), sym("done"), sym("it"), w]
             outs = loop(*s_in[:5], ca.repmat(w, 1, count))
             last = [outs[0][:, -1], outs[1][:, -1], outs[2][:, -1], outs[3][-1], outs[4][-1]]
             stage = ca.Function(f"prbcas_newton_stage{k}", s_in, last)

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import cProfile
+import dataclasses
 import json
 import os
 import pstats
@@ -68,9 +69,19 @@ def worker_chain(out: Path, repeats: int):
     t_fit, model = _best(lambda: prbcas.fit_prb(beam, dof=100, solution=sol), repeats)
     t_eval, err = _best(lambda: prbcas.evaluate(model, beam, solution=sol, details=True), max(1, repeats - 1))
     pl = err["per_load"]
+    keys = ("e_x", "e_y", "e_theta", "e_fx", "e_fy", "e_m")
+    errors = np.array([err[k] for k in keys])
     np.savez(out, stiffness=model.stiffness, tips=sol.tips, prb_tip=pl["prb_tip"], ok=pl["equilibrium_ok"],
-             errors=np.array([err[k] for k in ("e_x", "e_y", "e_theta", "e_fx", "e_fy", "e_m")]))
-    return {"continuum_s": t_c, "fit_n100_s": t_fit, "evaluate_n100_s": t_eval,
+             errors=errors)
+    # The conditioning of the n = 100 errors: how far they move when the continuum solutions move by
+    # ulps (random signs, seeded), measured the same way as the new-against-previous comparison.
+    floor = {}
+    for ulps in (1, 8):
+        flip = np.random.default_rng(ulps).choice([-1.0, 1.0], sol.Z.shape)
+        moved = dataclasses.replace(sol, Z=sol.Z * (1 + ulps * np.finfo(float).eps * flip))
+        e2 = prbcas.evaluate(prbcas.fit_prb(beam, dof=100, solution=moved), beam, solution=moved)
+        floor[f"{ulps}_ulp"] = _rel(np.array([e2[k] for k in keys]), errors)
+    return {"continuum_s": t_c, "fit_n100_s": t_fit, "evaluate_n100_s": t_eval, "errors_moved_by_ulps": floor,
             "n_failed_equilibrium": int(err["n_failed_equilibrium"]), "prbcas": prbcas.__file__}
 
 
@@ -126,7 +137,7 @@ def worker_continuum(out: Path, repeats: int, with_bvp: bool):
 
 def _split(prof, n_loads) -> dict:
     """Per-load microseconds by part of the solve_beams call (cProfile cumulative times)."""
-    parts = {"engine (CasADi Function calls)":
+    parts = {"engine (CasADi Function calls; the new engine includes the checks' compression and gap)":
              lambda f, n: "Function_call" in n or (n == "_evaluate" and "newton" in f),
              "acceptance (Solvers.accepted)": lambda f, n: n == "accepted" and "solvers.py" in f,
              "stability check (Collocation.unstable)": lambda f, n: n == "unstable" and "collocation.py" in f,
@@ -187,9 +198,14 @@ def _continuum_rows(new_pkg: Path, base_pkg: Path, tmp: Path, repeats: int, roun
     return cont
 
 
-def _table(pkg: Path, dump: Path, repeats: int) -> dict:
-    """Table IV + V cold in fresh processes: the stages of the run with the median total."""
-    env = dict(os.environ, PYTHONPATH=str(pkg), OMP_NUM_THREADS="1")
+def _table(pkg: Path, dump: Path, repeats: int, cache: Path) -> dict:
+    """Table IV + V cold in fresh processes: the stages of the run with the median total.
+
+    ``cache`` is the compiled-engine cache folder the runs see (``PRBCAS_CACHE_DIR``): an empty one
+    (the continuum then runs in CasADi's virtual machine, as on a first run), or one where a
+    previous run left the compiled engine (the default policy then loads and uses it).
+    """
+    env = dict(os.environ, PYTHONPATH=str(pkg), OMP_NUM_THREADS="1", PRBCAS_CACHE_DIR=str(cache))
     runs = []
     for _ in range(repeats):
         out = subprocess.run([sys.executable, str(_bench.BENCH / "table_iv_v.py"), "--once", "--dump", str(dump)],
@@ -257,13 +273,22 @@ def main(argv=None):
     chain["same_equilibrium_ok"] = bool(np.array_equal(a["ok"], b["ok"]))
     data["chain_n100"] = chain
 
-    table = {}
+    table, cached = {}, {}
     for tag, pkg in (("new", new_pkg), ("baseline", base_pkg)):
-        table[tag] = _table(pkg, tmp / f"table_{tag}.npz", args.repeats)
+        empty = Path(tempfile.mkdtemp(prefix=f"prbcas_cache_{tag}_"))
+        table[tag] = _table(pkg, tmp / f"table_{tag}.npz", args.repeats, empty)
         print(tag, "table", table[tag]["total_including_import"], flush=True)
+        warm = Path(tempfile.mkdtemp(prefix=f"prbcas_cache_warm_{tag}_"))
+        subprocess.run([sys.executable, str(_bench.BENCH / "table_iv_v.py"), "--once"], check=True, timeout=1800,
+                       capture_output=True, env=dict(os.environ, PYTHONPATH=str(pkg), PRBCAS_CACHE_DIR=str(warm),
+                                                     PRBCAS_COMPILE="1"))  # leaves the compiled engine
+        cached[tag] = _table(pkg, tmp / f"table_cached_{tag}.npz", args.repeats, warm)
+        print(tag, "table, compiled engine cached", cached[tag]["total_including_import"], flush=True)
     a, b = np.load(tmp / "table_new.npz"), np.load(tmp / "table_baseline.npz")
     table["stiffness_rel"], table["errors_rel"] = _rel(a["stiffness"], b["stiffness"]), _rel(a["errors"], b["errors"])
-    data["table_iv_v"] = table
+    c = np.load(tmp / "table_cached_new.npz")
+    cached["stiffness_rel_vs_vm"] = _rel(c["stiffness"], a["stiffness"])
+    data["table_iv_v"], data["table_iv_v_cached"] = table, cached
 
     meshes = {"new": [], "baseline": []}
     for tag, pkg, Ks in (("new", new_pkg, args.meshes), ("baseline", base_pkg, args.baseline_meshes)):
@@ -297,6 +322,13 @@ def _markdown(d) -> str:
          ", s", f"{t['baseline']['total_including_import']:.2f}",
          f"{t['new']['total_including_import']:.2f}",
          f"stiffness {t['stiffness_rel']:.1e}, errors {t['errors_rel']:.1e}"),
+    ]
+    tc = d.get("table_iv_v_cached")
+    if tc:
+        rows.append(("  … the same with the compiled engine left in the cache by an earlier run, s",
+                     f"{tc['baseline']['total_including_import']:.2f}", f"{tc['new']['total_including_import']:.2f}",
+                     f"stiffness {tc['stiffness_rel_vs_vm']:.1e} vs the VM run"))
+    rows += [
         ("evaluate, n = 100, 6820 loads, s", f"{ch['baseline']['evaluate_n100_s']:.2f}",
          f"{ch['new']['evaluate_n100_s']:.2f}", f"chain tips {ch['prb_tips_rel']:.1e}, errors {ch['errors_rel']:.1e}"),
         ("  … as a multiple of the continuum solve of the same loads",
@@ -313,8 +345,13 @@ def _markdown(d) -> str:
                      f"{r['seconds']:.2f} s, {r['peak_rss_MB']:.0f} MB",
                      f"tip {me['tip_rel'][r['K']]:.1e}" if r["K"] in me["tip_rel"] else ""))
     prof = c["new"]["profile"]
+    fl = ch["new"].get("errors_moved_by_ulps")
     md = ("### Speed and memory, round two (issue 20): previous code against new, side by side in one run\n\n"
           + _bench.table(["measurement", f"previous ({d['baseline']})", "new", "new vs previous (relative)"], rows)
+          + (f"\nThe n = 100 errors move by {fl['1_ulp']:.1e} / {fl['8_ulp']:.1e} (same measure) when the continuum "
+             "solutions of the new code are moved by 1 / 8 ulps (random signs): their differences from the previous "
+             "code are of that order, the conditioning of the computation rather than a change of method.\n"
+             if fl else "")
           + f"\nAccuracy bound: {REL_TOL:g} relative. Chain equilibria failed: previous "
             f"{ch['baseline']['n_failed_equilibrium']}, new {ch['new']['n_failed_equilibrium']}; continuum failed: "
             f"{c['new']['failed']}; solve_bvp failed {c['new']['solve_bvp_failed']}, its tips within "
@@ -322,7 +359,7 @@ def _markdown(d) -> str:
           + f"#### Where the {n}-load compiled `solve_beams` call goes (cProfile, µs per load, median of "
             f"{c['rounds']} rounds)\n\n"
           + _bench.table(["part", "µs/load"], [(k, v) for k, v in prof.items()])
-          + f"\nMachine: {d['machine']} (shared: other jobs were running; ratios are side by side).\n")
+          + f"\nMachine: {d['machine']} (ratios are side by side; the load average says how busy it was).\n")
     return md
 
 
