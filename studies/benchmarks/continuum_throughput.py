@@ -280,7 +280,7 @@ def main(argv=None):
             f"{t_compile:.2f} s (into an empty cache; later runs load it); VM and compiled results differ by "
             f"{vm_vs_c:.1e} rad at most.\n"
           + f"- Load average during the run: {data['machine']['load_average']} on {os.cpu_count()} cores "
-            "(shared machine; the ratios are measured side by side).\n")
+            "(the ratios are measured side by side).\n")
     _bench.write("continuum_throughput", data, md)
     _figure(per, err_prb, err_bvp, bvp_secs, subset, args.tol)
 

@@ -72,15 +72,18 @@ def worker_chain(out: Path, repeats: int):
     keys = ("e_x", "e_y", "e_theta", "e_fx", "e_fy", "e_m")
     errors = np.array([err[k] for k in keys])
     np.savez(out, stiffness=model.stiffness, tips=sol.tips, prb_tip=pl["prb_tip"], ok=pl["equilibrium_ok"],
-             errors=errors)
+             errors=errors, Z=sol.Z)
     # The conditioning of the n = 100 errors: how far they move when the continuum solutions move by
     # ulps (random signs, seeded), measured the same way as the new-against-previous comparison.
     floor = {}
     for ulps in (1, 8):
-        flip = np.random.default_rng(ulps).choice([-1.0, 1.0], sol.Z.shape)
-        moved = dataclasses.replace(sol, Z=sol.Z * (1 + ulps * np.finfo(float).eps * flip))
-        e2 = prbcas.evaluate(prbcas.fit_prb(beam, dof=100, solution=moved), beam, solution=moved)
-        floor[f"{ulps}_ulp"] = _rel(np.array([e2[k] for k in keys]), errors)
+        moves = []
+        for seed in range(3):
+            flip = np.random.default_rng(100 * ulps + seed).choice([-1.0, 1.0], sol.Z.shape)
+            moved = dataclasses.replace(sol, Z=sol.Z * (1 + ulps * np.finfo(float).eps * flip))
+            e2 = prbcas.evaluate(prbcas.fit_prb(beam, dof=100, solution=moved), beam, solution=moved)
+            moves.append(_rel(np.array([e2[k] for k in keys]), errors))
+        floor[f"{ulps}_ulp"] = moves
     return {"continuum_s": t_c, "fit_n100_s": t_fit, "evaluate_n100_s": t_eval, "errors_moved_by_ulps": floor,
             "n_failed_equilibrium": int(err["n_failed_equilibrium"]), "prbcas": prbcas.__file__}
 
@@ -270,6 +273,8 @@ def main(argv=None):
     a, b = np.load(tmp / "chain_new.npz"), np.load(tmp / "chain_baseline.npz")
     chain["stiffness_rel"], chain["errors_rel"] = _rel(a["stiffness"], b["stiffness"]), _rel(a["errors"], b["errors"])
     chain["prb_tips_rel"] = _rel(a["prb_tip"], b["prb_tip"])
+    chain["Z_max_abs_diff"] = float(np.abs(a["Z"] - b["Z"]).max())  # rad: the continuum solutions themselves
+    chain["Z_max_ulps"] = float((np.abs(a["Z"] - b["Z"]) / np.spacing(np.abs(b["Z"]).max())).max())
     chain["same_equilibrium_ok"] = bool(np.array_equal(a["ok"], b["ok"]))
     data["chain_n100"] = chain
 
@@ -348,10 +353,11 @@ def _markdown(d) -> str:
     fl = ch["new"].get("errors_moved_by_ulps")
     md = ("### Speed and memory, round two (issue 20): previous code against new, side by side in one run\n\n"
           + _bench.table(["measurement", f"previous ({d['baseline']})", "new", "new vs previous (relative)"], rows)
-          + (f"\nThe n = 100 errors move by {fl['1_ulp']:.1e} / {fl['8_ulp']:.1e} (same measure) when the continuum "
-             "solutions of the new code are moved by 1 / 8 ulps (random signs): their differences from the previous "
-             "code are of that order, the conditioning of the computation rather than a change of method.\n"
-             if fl else "")
+          + (f"\nConditioning: the n = 100 errors of the new code move by {min(fl['1_ulp']):.1e} to "
+             f"{max(fl['1_ulp']):.1e} (same measure, three draws) when its continuum solutions are moved by one ulp "
+             f"(random signs), and by {min(fl['8_ulp']):.1e} to {max(fl['8_ulp']):.1e} when moved by eight; the "
+             f"continuum solutions of the two codes differ by up to {ch['Z_max_abs_diff']:.1e} rad "
+             f"({ch['Z_max_ulps']:.0f} ulps of the largest θ).\n" if fl else "")
           + f"\nAccuracy bound: {REL_TOL:g} relative. Chain equilibria failed: previous "
             f"{ch['baseline']['n_failed_equilibrium']}, new {ch['new']['n_failed_equilibrium']}; continuum failed: "
             f"{c['new']['failed']}; solve_bvp failed {c['new']['solve_bvp_failed']}, its tips within "

@@ -131,7 +131,7 @@ def main(argv=None):
           + _bench.table(["n", "fit_prb s", "evaluate s", "e_x %", "failed equilibria"],
                          [(r["n"], r["fit"], r["evaluate"], r["e_x"], r["failed_equilibrium"]) for r in rows_n])
           + "\nLog-log slope against n for n >= 10: " + ", ".join(f"{k} {v:.2f}" for k, v in slopes_n.items())
-          + f"\n\nMachine: {_bench.machine()} (shared; other jobs were running).\n")
+          + f"\n\nMachine: {_bench.machine()} (the load average says how busy it was).\n")
     data = {"machine": _bench.machine(), "against_N": rows_N, "against_n": rows_n, "slopes_N": slopes,
             "slopes_n": slopes_n, "pool_startup_s": t_pool, "n_loads_for_n_scan": len(loads)}
     _bench.write("scaling", data, md)

@@ -1,0 +1,129 @@
+"""Work against precision: prbcas meshes and solve_bvp tolerances on the same loads, in one run.
+
+A speed ratio between two solvers means little unless both deliver the same accuracy: prbcas's
+default mesh (16 intervals of degree 5) puts the CTR tube's tips within about 1e-14·S, while
+``solve_bvp`` at tol 1e-8 stops near 3e-10·S. So each contestant is run at several accuracy
+settings on the same 682 loads of Section V-B (every 10th of Table IV/V's grid, in continuation
+order), and both are measured the same way:
+
+* **prbcas**: ``solve_beams`` with the compiled engine (its compile is done before timing, in a
+  private cache) on ``Mesh(K, d)`` for the meshes of ``--meshes``; best of ``--repeats``; every
+  load must succeed (residual, stability and resolution checks);
+* **solve_bvp** (analytic Jacobians, warm-started along the same order, as in
+  ``continuum_throughput.py``) at the tolerances of ``--tols``; every load must succeed;
+* **accuracy**: the largest tip-position error over the loads, relative to S, against the
+  Mesh(64, 8) reference (checked against DOP853 shooting in ``continuum_throughput.py``).
+
+Run: ``python studies/benchmarks/work_precision.py`` → ``studies/results/benchmarks/
+work_precision.{json,md}`` and ``figures/bench_work_precision.png``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import _bench  # noqa: E402
+from continuum_throughput import run_solve_bvp  # noqa: E402
+
+import prbcas  # noqa: E402
+from prbcas.elastica.collocation import Mesh  # noqa: E402
+from prbcas.sweep import continuation_order  # noqa: E402
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--meshes", default="16x5,8x5,5x5,3x5,3x4,2x4", help="prbcas meshes KxD")
+    ap.add_argument("--tols", default="1e-6,1e-8,1e-10", help="solve_bvp tolerances")
+    ap.add_argument("--repeats", type=int, default=15, help="prbcas timings: best of this many (each is ms)")
+    args = ap.parse_args(argv)
+    os.environ["PRBCAS_CACHE_DIR"] = tempfile.mkdtemp(prefix="prbcas_bench_wp_")  # compiles apart, not timed
+
+    beam = prbcas.Beam.ctr_inner_tube()
+    S, EI, k0 = beam.length, float(beam.EI(0.0)), float(beam.curvature(0.0))
+    loads = prbcas.LoadSet.polar(**_bench.CTR_LOADS)
+    sub = loads.subset(np.arange(0, len(loads), 10))
+    W = sub.wrenches
+    order = continuation_order(W)
+    ref = prbcas.solve_beams(beam, sub, mesh=Mesh(64, 8), compiled=False)
+    assert ref.success.all()
+    print(f"CTR inner tube, {len(sub)} loads; machine: {_bench.machine()}", flush=True)
+
+    rows = []
+    for spec in args.meshes.split(","):
+        K, d = (int(v) for v in spec.lower().split("x"))
+        mesh = Mesh(K, d)
+        prbcas.solve_beams(beam, sub, mesh=mesh, compiled=True)  # builds and compiles, not timed
+        best, sol = np.inf, None
+        for _ in range(args.repeats):
+            t0 = time.perf_counter()
+            sol = prbcas.solve_beams(beam, sub, mesh=mesh, compiled=True)
+            best = min(best, time.perf_counter() - t0)
+        err = float(np.abs(sol.tips[:, :2] - ref.tips[:, :2]).max() / S)
+        rows.append({"solver": "prbcas", "setting": f"Mesh({K}, {d})", "unknowns": K * d,
+                     "us_per_load": best / len(sub) * 1e6, "tip_error_over_S": err, "failed": int(sol.n_failed),
+                     "iterations_mean": float(sol.iterations.mean())})
+        print(rows[-1], flush=True)
+    for tol in (float(t) for t in args.tols.split(",")):
+        t0 = time.perf_counter()
+        tips, _, nodes, ok = run_solve_bvp(W[order], EI, k0, S, tol)
+        secs = time.perf_counter() - t0
+        err = float(np.abs(tips[:, :2] - ref.tips[order, :2]).max() / S)
+        rows.append({"solver": "solve_bvp", "setting": f"tol {tol:g}", "unknowns": float(np.mean(nodes)) * 4,
+                     "us_per_load": secs / len(sub) * 1e6, "tip_error_over_S": err, "failed": int((~ok).sum())})
+        print(rows[-1], flush=True)
+
+    data = {"machine": _bench.machine(), "n_loads": len(sub), "rows": rows}
+    _bench.write("work_precision", data, _markdown(data))
+    _figure(data)
+
+
+def _markdown(d) -> str:
+    bvp8 = next((r for r in d["rows"] if r["solver"] == "solve_bvp" and r["setting"] == "tol 1e-08"), None)
+    table = [(r["solver"], r["setting"], f"{r['unknowns']:.0f}", f"{r['us_per_load']:.1f}",
+              f"{r['tip_error_over_S']:.1e}", r["failed"],
+              f"{bvp8['us_per_load'] / r['us_per_load']:.3g}×" if bvp8 else "") for r in d["rows"]]
+    return (f"### Work against precision: {d['n_loads']} CTR loads, prbcas meshes and solve_bvp tolerances, one run\n\n"
+            + _bench.table(["solver", "setting", "unknowns per load", "µs per load", "max tip error / S",
+                            "failed", "speed vs solve_bvp tol 1e-8"], table)
+            + "\nTip errors against prbcas on Mesh(64, 8); about 1.2e-14·S is the round-off floor of that comparison. "
+              "prbcas: compiled engine, best of the repeats; "
+              "solve_bvp: analytic Jacobians, warm-started; its unknowns are 4 × its mean mesh nodes.\n"
+            + f"\nMachine: {d['machine']}\n")
+
+
+def _figure(d):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    for solver, marker in (("prbcas", "o"), ("solve_bvp", "s")):
+        rs = [r for r in d["rows"] if r["solver"] == solver]
+        ax.loglog([r["tip_error_over_S"] for r in rs], [r["us_per_load"] for r in rs], marker=marker, ls="-",
+                  label="prbcas (compiled), meshes K × d" if solver == "prbcas" else "SciPy solve_bvp, tolerances")
+        for r in rs:
+            ax.annotate(r["setting"].replace("Mesh", ""), (r["tip_error_over_S"], r["us_per_load"]),
+                        textcoords="offset points", xytext=(4, 4), fontsize=8)
+    ax.set_xlabel("max tip position error / S (against Mesh(64, 8))")
+    ax.set_ylabel("time per load (µs)")
+    ax.set_title(f"Work against precision, {d['n_loads']} CTR loads")
+    ax.margins(x=0.12, y=0.12)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    path = _bench.figure_path("work_precision")
+    fig.savefig(path, dpi=130)
+    print(f"figure: {path}")
+
+
+if __name__ == "__main__":
+    main()
