@@ -197,33 +197,25 @@ class NewtonEngine:
                       ca.fabs(ca.dot(omega, sin_t) - ca.dot(w_hi, ca.sin(th_hi))))
         return compression, gap
 
-    def _build(self, inner) -> dict:
-        """The Newton Functions, {1: one load, "sweep1": one load of a sweep}; same iteration as
-        CasADi's 'newton' rootfinder, with its line search.
+    def components(self, inner=ca.SX) -> dict[str, ca.Function]:
+        """The Functions the Newton iteration is built from, with symbols of type ``inner``.
 
-        ``inner`` is the symbol type of the gradient and Hessian Functions: ``ca.MX`` (sparse matrix
-        products, best in the virtual machine) or ``ca.SX`` (scalar straight-line code with common
-        subexpressions merged, about twice as fast once compiled to C); the iteration around them
-        is MX either way.
+        ``ca.MX`` gives sparse matrix products (best in the virtual machine), ``ca.SX`` scalar
+        straight-line code with common subexpressions merged (about twice as fast once compiled to
+        C). Keys: ``gradient`` (z, w) → ∇Π_h; ``gradient_curv`` (z, w) → (∇Π_h, h); ``final``
+        (z, w) → (∇Π_h, compression, gap); ``factor`` h → F, the factorisation of ∇²Π_h assembled
+        from h (SX: the envelope LDLᵀ factors; MX: the nonzeros of ∇²Π_h, factorised by each solve
+        with CasADi's sparse 'ldl'); ``solve`` (F, g) → ∇²Π_h⁻¹ g.
         """
         n = self.col.n_unknowns
-        opts, col = self.options, self.col
         zi, wi = inner.sym("z", n), inner.sym("w", 3)
         g_i, h_i = self._grad_curv(zi, wi)
         h_i = ca.vertcat(*h_i) if isinstance(h_i, list) else h_i
-        n_h = h_i.numel()
-        if inner is ca.SX:
-            g_i, h_i = ca.cse(g_i), ca.cse(h_i)
-        gfun = ca.Function("prbcas_gradient", [zi, wi], [self._grad(zi, wi)])
-        ghfun = ca.Function("prbcas_gradient_curv", [zi, wi], [g_i, h_i])
         final_out = list(self._final(zi, wi))
         if inner is ca.SX:
+            g_i, h_i = ca.cse(g_i), ca.cse(h_i)
             final_out = [ca.cse(e) for e in final_out]
-        final = ca.Function("prbcas_final", [zi, wi], final_out)  # ∇Π_h, compression, gap
-        # The factorisation F of ∇²Π_h (assembled from h) and solves with it: envelope LDLᵀ written
-        # out in SX when compiled (F holds L and D), CasADi's sparse 'ldl' in the VM (F holds the
-        # nonzeros of ∇²Π_h, factorised by each solve).
-        hs = inner.sym("h", n_h)
+        hs = inner.sym("h", h_i.numel())
         H_of = self._assemble(hs)
         if inner is ca.SX:
             factor_H, solve_F = _envelope_ldl(H_of.sparsity())
@@ -232,7 +224,22 @@ class NewtonEngine:
             factor = ca.Function("prbcas_factor", [hs], [H_of.nz[:]])
             Fm, gm = ca.MX.sym("F", H_of.nnz()), ca.MX.sym("g", n)
             solve_F = ca.Function("prbcas_solve", [Fm, gm], [ca.solve(ca.MX(H_of.sparsity(), Fm), gm, "ldl")])
-        n_F = factor.nnz_out(0)
+        return {"gradient": ca.Function("prbcas_gradient", [zi, wi], [self._grad(zi, wi)]),
+                "gradient_curv": ca.Function("prbcas_gradient_curv", [zi, wi], [g_i, h_i]),
+                "final": ca.Function("prbcas_final", [zi, wi], final_out),
+                "factor": factor, "solve": solve_F}
+
+    def _build(self, inner) -> dict:
+        """The Newton Functions, {1: one load, "sweep1": one load of a sweep}, on the
+        :meth:`components` of symbol type ``inner``; the same iteration as CasADi's 'newton'
+        rootfinder, with its line search (module notes). The iteration around the components is MX.
+        """
+        n = self.col.n_unknowns
+        opts, col = self.options, self.col
+        parts = self.components(inner)
+        gfun, ghfun, final = parts["gradient"], parts["gradient_curv"], parts["final"]
+        factor, solve_F = parts["factor"], parts["solve"]
+        n_h, n_F = ghfun.nnz_out(1), factor.nnz_out(0)
         w = ca.MX.sym("w", 3)
 
         def abstol(ww):  # the problem's one residual scale (Collocation.residual_scale)
