@@ -205,8 +205,7 @@ class Collocation(DerivedCache):
     def _at_points(self, Z: np.ndarray, L: np.ndarray) -> np.ndarray:
         """θ at p points per interval (L: p × (d+1)) for solutions Z (N×Kd): N × K·p, O(N·K)."""
         Z = np.atleast_2d(Z)
-        theta_t = np.zeros((Z.shape[1] + 1, Z.shape[0]))  # loads last: the gather copies whole rows
-        theta_t[1:] = Z.T
+        theta_t = self._loads_last(Z)
         return (L @ theta_t[self._node_index]).reshape(self.mesh.intervals * L.shape[0], Z.shape[0]).T
 
     def residual_scale(self, fx, fy, m):

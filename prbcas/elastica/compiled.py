@@ -89,11 +89,15 @@ def recipe_library(name: str, recipe: str) -> Path | None:
 
 
 def _record_recipe(name: str, recipe: str, target: Path) -> None:
+    """Record that ``recipe`` built ``target`` (best effort: without the entry, the next lookup
+    generates the code to find the library, as before; a read-only cache still serves)."""
     entry = cache_dir() / f"{name}_recipe_{recipe}.txt"
     part = entry.with_name(f"{entry.name}.{os.getpid()}.part")
     try:
         part.write_text(target.name + "\n", encoding="ascii")
         os.replace(part, entry)
+    except OSError:
+        pass
     finally:
         part.unlink(missing_ok=True)
 
