@@ -6,6 +6,7 @@ The pipeline (see README.md), one subpackage or module per stage:
     continuum       prbcas.elastica             collocation (Eq. 3/9), Newton, IPOPT, solutions
     sweep           prbcas.sweep, .executors    load order, chunks, serial / processes / Dask
                     prbcas.continuum            solve_beam, solve_beams (the entry points)
+                    prbcas.mesh_choice          coarsest_mesh: the cheapest mesh checked against a fine one
     PRB chain       prbcas.chain                symbolic chain (Eq. 5-7), equilibrium, PRBModel
     fit             prbcas.fit                  Algorithm 2 (Eq. 10-14), Algorithm 1 (Eq. 8), classic
     metrics         prbcas.metrics              Eq. (16)
@@ -30,6 +31,7 @@ from .io.export import export_model, read_model, write_model
 from .io.mjcf import to_mjcf
 from .io.urdf import to_urdf
 from .loads import LoadSet
+from .mesh_choice import coarsest_mesh
 from .metrics import evaluate
 from .options import ChainOptions, ContinuumOptions, IpoptOptions, NewtonOptions
 from .status import Status
@@ -43,5 +45,5 @@ __all__ = [
     "SerialExecutor", "ProcessExecutor", "DaskExecutor", "to_mjcf", "to_urdf",
     "Status", "ContinuumOptions", "NewtonOptions", "IpoptOptions", "ChainOptions", "FitError", "FitWarning",
     "estimate_wrench_from_shape", "estimate_wrench_from_tip", "observability", "spatial",
-    "SingularConfigurationError", "UnobservableWrenchWarning",
+    "SingularConfigurationError", "UnobservableWrenchWarning", "coarsest_mesh",
 ]

@@ -7,8 +7,9 @@ settings on the same 682 loads of Section V-B (every 10th of Table IV/V's grid, 
 order), and both are measured the same way:
 
 * **prbcas**: ``solve_beams`` with the compiled engine (its compile is done before timing, in a
-  private cache) on ``Mesh(K, d)`` for the meshes of ``--meshes``; best of ``--repeats``; every
-  load must succeed (residual, stability and resolution checks);
+  private cache) on ``Mesh(K, d)`` for the meshes of ``--meshes`` and the one
+  :func:`prbcas.coarsest_mesh` picks for tol 1e-10 (its search is timed apart); best of
+  ``--repeats``; every load must succeed (residual, stability and resolution checks);
 * **solve_bvp** (analytic Jacobians, warm-started along the same order, as in
   ``continuum_throughput.py``) at the tolerances of ``--tols``; every load must succeed;
 * **accuracy**: the largest tip-position error over the loads, relative to S, against the
@@ -56,9 +57,15 @@ def main(argv=None):
     assert ref.success.all()
     print(f"CTR inner tube, {len(sub)} loads; machine: {_bench.machine()}", flush=True)
 
+    # the mesh prbcas.coarsest_mesh picks for tol 1e-10 on these loads (its search timed too)
+    t0 = time.perf_counter()
+    chosen, report = prbcas.coarsest_mesh(beam, sub, tol=1e-10)
+    t_choose = time.perf_counter() - t0
+    specs = [(int(a), int(b)) for a, b in (v.lower().split("x") for v in args.meshes.split(","))]
+    if (chosen.intervals, chosen.degree) not in specs:
+        specs.append((chosen.intervals, chosen.degree))
     rows = []
-    for spec in args.meshes.split(","):
-        K, d = (int(v) for v in spec.lower().split("x"))
+    for K, d in sorted(specs, key=lambda kd: -kd[0] * kd[1]):
         mesh = Mesh(K, d)
         prbcas.solve_beams(beam, sub, mesh=mesh, compiled=True)  # builds and compiles, not timed
         best, sol = np.inf, None
@@ -67,7 +74,8 @@ def main(argv=None):
             sol = prbcas.solve_beams(beam, sub, mesh=mesh, compiled=True)
             best = min(best, time.perf_counter() - t0)
         err = float(np.abs(sol.tips[:, :2] - ref.tips[:, :2]).max() / S)
-        rows.append({"solver": "prbcas", "setting": f"Mesh({K}, {d})", "unknowns": K * d,
+        label = f"Mesh({K}, {d})" + (" = coarsest_mesh(tol=1e-10)" if mesh == chosen else "")
+        rows.append({"solver": "prbcas", "setting": label, "unknowns": K * d,
                      "us_per_load": best / len(sub) * 1e6, "tip_error_over_S": err, "failed": int(sol.n_failed),
                      "iterations_mean": float(sol.iterations.mean())})
         print(rows[-1], flush=True)
@@ -80,9 +88,37 @@ def main(argv=None):
                      "us_per_load": secs / len(sub) * 1e6, "tip_error_over_S": err, "failed": int((~ok).sum())})
         print(rows[-1], flush=True)
 
-    data = {"machine": _bench.machine(), "n_loads": len(sub), "rows": rows}
+    # coarsest_mesh checked on every load (not only its sample) at 41 arc lengths against Mesh(64, 8),
+    # for the CTR tube and the catheter (their V-B and V-A grids, every 10th load)
+    checks = []
+    catheter = prbcas.Beam.catheter()
+    cat_loads = prbcas.LoadSet.polar(f=(0, 0.004, 11), psi=(0, 2 * np.pi, 31), m=(-0.25, 0.25, 10))
+    for name, member, member_loads in (("CTR tube", beam, sub),
+                                       ("catheter", catheter, cat_loads.subset(np.arange(0, len(cat_loads), 10)))):
+        for tol in (1e-8, 1e-10):
+            t0 = time.perf_counter()
+            mesh, rep = prbcas.coarsest_mesh(member, member_loads, tol=tol)
+            secs = time.perf_counter() - t0
+            checks.append({"member": name, "tol": tol, "mesh": f"Mesh({mesh.intervals}, {mesh.degree})",
+                           "met": rep["met"], "search_s": secs, "n_sampled": rep["n_sampled"],
+                           "n_loads": len(member_loads), "deviation_all_loads": _deviation(member, member_loads, mesh)})
+            print(checks[-1], flush=True)
+
+    data = {"machine": _bench.machine(), "n_loads": len(sub), "rows": rows, "mesh_choice": checks,
+            "coarsest_mesh": {"mesh": f"Mesh({chosen.intervals}, {chosen.degree})", "search_s": t_choose,
+                              "report": report}}
     _bench.write("work_precision", data, _markdown(data))
     _figure(data)
+
+
+def _deviation(beam, loads, mesh, points: int = 41) -> float:
+    """Largest centreline difference from Mesh(64, 8) over every load: x, y relative to S, θ in rad."""
+    s = np.linspace(0.0, beam.length, points)
+    a = prbcas.solve_beams(beam, loads, mesh=mesh)
+    b = prbcas.solve_beams(beam, loads, mesh=Mesh(64, 8))
+    assert a.success.all() and b.success.all()
+    d = np.abs(a.shape(s) - b.shape(s))
+    return float(max(d[..., :2].max() / beam.length, d[..., 2].max()))
 
 
 def _markdown(d) -> str:
@@ -96,6 +132,15 @@ def _markdown(d) -> str:
             + "\nTip errors against prbcas on Mesh(64, 8); about 1.2e-14·S is the round-off floor of that comparison. "
               "prbcas: compiled engine, best of the repeats; "
               "solve_bvp: analytic Jacobians, warm-started; its unknowns are 4 × its mean mesh nodes.\n"
+            + (f"\n`prbcas.coarsest_mesh(beam, loads, tol=1e-10)` picked {d['coarsest_mesh']['mesh']} in "
+               f"{d['coarsest_mesh']['search_s']:.2f} s (it solved {d['coarsest_mesh']['report']['n_sampled']} of the "
+               "loads on a reference and on each candidate).\n" if "coarsest_mesh" in d else "")
+            + ("\n#### `coarsest_mesh` checked on every load (41 arc lengths, against Mesh(64, 8))\n\n"
+               + _bench.table(["member", "tol", "mesh picked", "met", "loads sampled / all", "search s",
+                               "deviation on all loads"],
+                              [(c["member"], f"{c['tol']:g}", c["mesh"], c["met"], f"{c['n_sampled']} / {c['n_loads']}",
+                               f"{c['search_s']:.2f}", f"{c['deviation_all_loads']:.1e}") for c in d["mesh_choice"]])
+               if "mesh_choice" in d else "")
             + f"\nMachine: {d['machine']}\n")
 
 
@@ -108,11 +153,15 @@ def _figure(d):
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     for solver, marker in (("prbcas", "o"), ("solve_bvp", "s")):
         rs = [r for r in d["rows"] if r["solver"] == solver]
-        ax.loglog([r["tip_error_over_S"] for r in rs], [r["us_per_load"] for r in rs], marker=marker, ls="-",
+        # prbcas: one point per mesh (no line: the meshes are not a sequence); solve_bvp: a tolerance sweep
+        ax.loglog([r["tip_error_over_S"] for r in rs], [r["us_per_load"] for r in rs], marker=marker,
+                  ls="none" if solver == "prbcas" else "-",
                   label="prbcas (compiled), meshes K × d" if solver == "prbcas" else "SciPy solve_bvp, tolerances")
-        for r in rs:
-            ax.annotate(r["setting"].replace("Mesh", ""), (r["tip_error_over_S"], r["us_per_load"]),
-                        textcoords="offset points", xytext=(4, 4), fontsize=8)
+        for i, r in enumerate(sorted(rs, key=lambda r: r["us_per_load"])):
+            right = solver == "solve_bvp" or i % 2 == 0  # alternate sides: points share an error
+            ax.annotate(r["setting"].split(" =")[0].replace("Mesh", ""), (r["tip_error_over_S"], r["us_per_load"]),
+                        textcoords="offset points", xytext=(6 if right else -6, 0), ha="left" if right else "right",
+                        va="center", fontsize=8)
     ax.set_xlabel("max tip position error / S (against Mesh(64, 8))")
     ax.set_ylabel("time per load (µs)")
     ax.set_title(f"Work against precision, {d['n_loads']} CTR loads")
