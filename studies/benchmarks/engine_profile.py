@@ -79,9 +79,10 @@ def main(argv=None):
                                 "operations per load"], rows))
         md.append(f"\n**{total:.0f} operations per load, {trig:.0f} of them trigonometric** (each of those costs "
                   "tens of the others: a sine-cosine pair is one library call of ~15 ns).\n")
-    md.append("\nCalls per load follow from the mean Newton steps s of the sweep: the guess's gradient (1), per step a "
-              "factorisation, a solve and the new iterate's gradient (s each), one polish solve (1), one final check (1); "
-              "a guess already converged and backtracking trials make a load deviate from this model.\n")
+    md.append("\nCalls per load follow from the mean Newton steps s of the sweep: the guess's gradient (1), per "
+              "step a factorisation, a solve and the new iterate's gradient (s each), one polish solve (1), one "
+              "final check (1); a guess already converged and backtracking trials make a load deviate from this "
+              "model.\n")
     md.append("\nOperations are CasADi SX instructions after common-subexpression elimination (inputs, outputs and "
               "constants not counted); the C compiler fuses each sine and cosine of one argument into one sincos call. "
               "The MX control flow around these Functions (if_else, mapaccum) adds copies of the state.\n")
