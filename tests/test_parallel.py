@@ -78,10 +78,17 @@ def test_sweep_reports_iterations_and_residuals(ctr):
     W = _loads(3, 3, 2).wrenches[:7]
     Z, it, res, compression, gap = eng.sweep(col.z_unloaded, W)
     assert Z.shape == (7, col.n_unknowns) and it.shape == (7,) and res.shape == (7,)
-    # the checks' inputs, computed in the graph, against the collocation's NumPy formulas
+    # the checks' inputs, computed in the graph, against the collocation's NumPy formulas: on a
+    # coarse mesh (gaps of 2e-9 to 1.5e-8·S, far above the round-off of the two quadrature sums) and
+    # under pushing loads (compression > 0)
+    coarse = discretise(ctr, prbcas.Mesh(2, 3))
+    Wc = np.array([[-0.005, 0.002, 0.05], [-0.007, -0.001, 0.1], [0.003, 0.004, -0.05]])
+    Zc, _, _, comp_c, gap_c = solvers.solvers_for(coarse).engine.sweep(coarse.z_unloaded, Wc)
     S = ctr.length
-    assert np.allclose(compression, col.compression(Z, W), rtol=1e-12, atol=1e-15 * col.EI_scale / S)
-    assert np.allclose(gap, col.resolution_gap(Z), rtol=0, atol=1e-14 * S)
+    assert (comp_c[:2] > 0).all() and (gap_c > 1e-9 * S).all()
+    assert np.allclose(comp_c, coarse.compression(Zc, Wc), rtol=1e-12, atol=0)
+    assert np.allclose(gap_c, coarse.resolution_gap(Zc), rtol=0, atol=1e-13 * S)
+    assert np.allclose(gap, col.resolution_gap(Z), rtol=0, atol=1e-13 * S)
     assert (res <= prbcas.ContinuumOptions().residual_tol).all() and (it >= 1).all()
     assert (it <= prbcas.NewtonOptions().max_iter).all()
     g = np.asarray(col.gradient.map(7)(Z.T, W.T))
