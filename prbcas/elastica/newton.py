@@ -89,6 +89,7 @@ class NewtonEngine:
         self._vm = self._build(ca.MX)
         self._blocks = dict(self._vm)
         self._for_c: dict | None = None
+        self._recipe_digest: str | None = None
         self.compiled_path: Path | None = None
         self._buffers: dict = {}  # per Function: its CasADi buffer and NumPy arrays (see _evaluate)
 
@@ -474,7 +475,13 @@ class NewtonEngine:
     def _recipe(self) -> str:
         """A digest of everything the compiled Functions are built from: this engine's and the
         collocation's code, CasADi's version, the options, and the collocation's data (operators,
-        weights, stiffness and curvature at the Gauss points). Equal recipes give equal C code."""
+        weights, stiffness and curvature at the Gauss points). Equal recipes give equal C code.
+        Computed once per engine (about 0.6 ms)."""
+        if self._recipe_digest is None:
+            self._recipe_digest = self._digest()
+        return self._recipe_digest
+
+    def _digest(self) -> str:
         col = self.col
         h = hashlib.sha256(ca.__version__.encode())
         for module in (__file__, collocation_module.__file__, compiled_module.__file__):
