@@ -264,3 +264,16 @@ def test_large_mesh_stability_by_sparse_inertia_matches_eigenvalues():
         lam = np.linalg.eigvalsh(np.asarray(col.hessian(z, w)))[0]
         assert bool(col.unstable(z[None], w[None])[0]) == (lam < 0), (factor, lam)
         assert (lam < 0) == (factor > 1)
+
+
+def test_batch_solver_status_is_ipopts_word_per_load():
+    """BatchSolution.solver_status: IPOPT's return status for each load IPOPT solved, None for Newton's."""
+    beam = prbcas.Beam.ctr_inner_tube()
+    loads = prbcas.LoadSet([[0.001, 0.0, 0.0], [0.0, 0.002, 0.01]])
+    by_ipopt = prbcas.solve_beams(beam, loads, solver="ipopt")
+    assert by_ipopt.solver == ["ipopt", "ipopt"]
+    assert by_ipopt.solver_status == [by_ipopt[q].solver_status for q in range(2)]
+    # IPOPT's own word (a known return status), whatever the accepted outcome in .status says
+    assert all(s is not None and prbcas.Status.from_ipopt(s) is not prbcas.Status.SOLVER_ERROR
+               for s in by_ipopt.solver_status)
+    assert prbcas.solve_beams(beam, loads).solver_status == [None, None]

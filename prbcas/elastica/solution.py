@@ -60,10 +60,7 @@ class BeamSolution:
         """IPOPT's own return status (e.g. ``"Search_Direction_Becomes_Too_Small"``) when IPOPT gave
         this result, else None. Its word on its own stopping test, not the outcome: that is
         :attr:`status` (the residual and stability are checked independently of it)."""
-        if self.solver != "ipopt":
-            return None
-        found = re.findall(r"ipopt: ([A-Za-z_]+)", self.message)
-        return found[-1] if found else None
+        return ipopt_return_status(self.solver, self.message)
 
     @property
     def tip(self) -> np.ndarray:
@@ -77,6 +74,15 @@ class BeamSolution:
     def moment(self, s) -> np.ndarray:
         """Internal bending moment m(s) (N·mm) by the static equilibrium of Eq. (1)."""
         return internal_moment(self.collocation, self.z[None, :], self.wrench[None, :], s)[0]
+
+
+def ipopt_return_status(solver: str, message: str) -> str | None:
+    """IPOPT's return status as quoted in a solve's message ("ipopt: <status>"), when ``solver`` is
+    IPOPT; else None."""
+    if solver != "ipopt":
+        return None
+    found = re.findall(r"ipopt: ([A-Za-z_]+)", message)
+    return found[-1] if found else None
 
 
 def internal_moment(col: Collocation, Z, W, s) -> np.ndarray:
@@ -133,14 +139,10 @@ class BatchSolution:
         return self.collocation.beam
 
     @property
-    def solver_status(self) -> str | None:
-        """IPOPT's own return status (e.g. ``"Search_Direction_Becomes_Too_Small"``) when IPOPT gave
-        this result, else None. Its word on its own stopping test, not the outcome: that is
-        :attr:`status` (the residual and stability are checked independently of it)."""
-        if self.solver != "ipopt":
-            return None
-        found = re.findall(r"ipopt: ([A-Za-z_]+)", self.message)
-        return found[-1] if found else None
+    def solver_status(self) -> list:
+        """Per load, IPOPT's own return status where IPOPT gave the result, else None
+        (:attr:`BeamSolution.solver_status`)."""
+        return [ipopt_return_status(s, m) for s, m in zip(self.solver, self.messages)]
 
     @property
     def mesh(self) -> Mesh:
