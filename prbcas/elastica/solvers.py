@@ -111,7 +111,8 @@ def solvers_for(col: Collocation, options: ContinuumOptions | None = None) -> So
 
 @dataclass
 class Outcome:
-    """One load's result: nodal θ, whether accepted, its Status and message, work spent, solver."""
+    """One load's result: the collocation unknowns (nodal θ for the elastica; the rod's for
+    :mod:`prbcas.spatial`), whether accepted, its Status and message, work spent, solver."""
 
     z: np.ndarray
     success: bool

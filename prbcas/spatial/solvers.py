@@ -21,12 +21,11 @@ energy Hessian, and the physically relevant equilibrium is the one continued fro
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import casadi as ca
 import numpy as np
 
 from ..continuation import Ramp, follow
+from ..elastica.solvers import Outcome  # one load's result, the same for the planar and the spatial solvers
 from ..options import RodOptions
 from ..status import Status
 from .collocation import RodCollocation
@@ -129,18 +128,6 @@ def solvers_for(col: RodCollocation, options: RodOptions | None = None) -> RodSo
     """The :class:`RodSolvers` of ``col`` for ``options`` (default options), built once and cached."""
     options = options or RodOptions()
     return col.cached(("solvers", options), lambda: RodSolvers(col, options))
-
-
-@dataclass
-class Outcome:
-    """One load's result: collocation unknowns, whether accepted, Status and message, work, solver."""
-
-    z: np.ndarray
-    success: bool
-    status: Status
-    message: str
-    iterations: int
-    solver: str
 
 
 def check_solver(solver) -> str:
