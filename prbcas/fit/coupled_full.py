@@ -24,7 +24,7 @@ import numpy as np
 
 from ..chain import PRBModel, chain_functions
 from ..elastica import BatchSolution, Beam
-from .coupled_nlp import CENTRELINE_POINTS, K_MAX_REL, K_MIN_REL, L_MIN_REL, Centreline
+from .coupled_nlp import CENTRELINE_POINTS, K_MAX_REL, K_MIN_REL, L_MIN_REL, Centreline, block_arrow_upper
 from .coupled_terms import THETA_REF, load_terms, torque_scale
 from .joints import inverse_kinematics
 
@@ -145,22 +145,7 @@ class FullCoupledNLP:
                              [ca.densify(ca.hessian(ca.dot(lam_y, g_y), y_sym)[0])])
         Hg = hg_fun(x[nN:], lam_g)
         tail = Hg + ca.diagcat(ca.reshape(ca.sum2(C), 3 * n, 3 * n), ca.DM.zeros(n, n))
-        m = 4 * n
-        iu, ju = np.triu_indices(m)
-        tail_vals = ca.vec(tail)[list(ju * m + iu)]
-        # triplets: per-load φ–φ (triu) and φ–θ entries, then the dense triu tail
-        ia, ja = np.triu_indices(n)
-        ib, jb = np.meshgrid(np.arange(n), np.arange(3 * n), indexing="xy")  # column-major: i fastest
-        ib, jb = ib.ravel(), jb.ravel()
-        q_off = (np.arange(N) * n)[:, None]
-        rows = np.concatenate([(q_off + np.concatenate([ia, ib])[None, :]).ravel(), nN + iu])
-        cols = np.concatenate([np.concatenate([q_off + ja[None, :], np.broadcast_to(nN + jb, (N, jb.size))],
-                                              axis=1).ravel(), nN + ju])
-        vals = ca.vertcat(ca.vec(ca.vertcat(A, B)), tail_vals)
-        order = np.lexsort((rows, cols))
-        colind = np.concatenate([[0], np.cumsum(np.bincount(cols, minlength=self.nx))])
-        sp = ca.Sparsity(self.nx, self.nx, colind.tolist(), rows[order].tolist())
-        H = ca.MX(sp, vals[list(order)])
+        H = block_arrow_upper(n, N, 3 * n, ca.vertcat(A, B), tail)  # φ couples with θ, not with σ
         self.hess_lag = ca.Function("coupled_hess_lag", [x, w_par, lam_f, lam_g], [H],
                                     ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
         self.nlp = {"x": x, "p": w_par, "f": J, "g": g}

@@ -84,6 +84,40 @@ def chord_geometry(centre: Centreline, n: int, S: float, theta_t0: float) -> ca.
 
 
 @functools.cache
+def block_arrow_upper(n: int, N: int, width: int, blocks, tail) -> ca.MX:
+    """Upper triangle of a block-arrow Hessian (Algorithm 1's ∇²L), as sparse MX.
+
+    The unknowns are N blocks of n per-load angles φ^q, then m shared ones (m = ``tail`` size).
+    Load q contributes its φ–φ block (upper triangle) and its φ–shared block, which couples φ^q with
+    the first ``width`` shared unknowns; the shared–shared block is ``tail`` (dense, m × m).
+
+    Parameters
+    ----------
+    blocks : MX (n(n+1)/2 + n·width) × N
+        Per load (column), the φ–φ upper triangle (``numpy.triu_indices`` order) then the φ–shared
+        block, column-major.
+    tail : MX m × m
+    """
+    m = tail.size1()
+    nN = N * n
+    iu, ju = np.triu_indices(m)
+    tail_vals = ca.vec(tail)[list(ju * m + iu)]
+    # triplets: per-load φ–φ (upper triangle) and φ–shared blocks, then the dense shared upper triangle
+    ia, ja = np.triu_indices(n)
+    ib, jb = np.meshgrid(np.arange(n), np.arange(width), indexing="xy")  # column-major: i fastest
+    ib, jb = ib.ravel(), jb.ravel()
+    q_off = (np.arange(N) * n)[:, None]
+    rows = np.concatenate([(q_off + np.concatenate([ia, ib])[None, :]).ravel(), nN + iu])
+    cols = np.concatenate([np.concatenate([q_off + ja[None, :], np.broadcast_to(nN + jb, (N, jb.size))],
+                                          axis=1).ravel(), nN + ju])
+    vals = ca.vertcat(ca.vec(blocks), tail_vals)
+    order = np.lexsort((rows, cols))
+    nx = nN + m
+    colind = np.concatenate([[0], np.cumsum(np.bincount(cols, minlength=nx))])
+    sp = ca.Sparsity(nx, nx, colind.tolist(), rows[order].tolist())
+    return ca.MX(sp, vals[list(order)])
+
+
 def _load_blocks(n: int, hessian: str) -> ca.Function:
     """Per-load Hessian blocks of f_q = lam_f·[‖r‖²/(N n) + weight·‖e‖²/(3N)] in v = (φ^q, P), SX.
 
@@ -191,7 +225,7 @@ class CoupledNLP:
 
     def _hessian(self, x, w_par, Phi, th, Wd, Td) -> ca.Function:
         """Upper triangle of ∇²L (block-arrow), from per-load blocks; the constraints are linear."""
-        n, N, nN = self.n, self.N, self.nN
+        n, N = self.n, self.N
         th_sym = ca.MX.sym("th", 2 * n)
         phi0_t, l_t, _ = self.geometry(th_sym[:n])
         P_t = ca.vertcat(phi0_t, l_t / self.l_ref, th_sym[n:])
@@ -209,22 +243,7 @@ class CoupledNLP:
             tail = tail + HG_fun(th, ca.sum2(gP))
         reg_diag = np.concatenate([np.zeros(n), np.full(n, 2 * self.regularization / n)])
         tail = tail + lam_f * ca.diag(ca.DM(reg_diag))
-        m = 2 * n
-        iu, ju = np.triu_indices(m)
-        tail_vals = ca.vec(tail)[list(ju * m + iu)]
-        # triplets: per-load φ–φ (upper triangle) and φ–θ blocks, then the dense θ–θ upper triangle
-        ia, ja = np.triu_indices(n)
-        ib, jb = np.meshgrid(np.arange(n), np.arange(2 * n), indexing="xy")  # column-major: i fastest
-        ib, jb = ib.ravel(), jb.ravel()
-        q_off = (np.arange(N) * n)[:, None]
-        rows = np.concatenate([(q_off + np.concatenate([ia, ib])[None, :]).ravel(), nN + iu])
-        cols = np.concatenate([np.concatenate([q_off + ja[None, :], np.broadcast_to(nN + jb, (N, jb.size))],
-                                              axis=1).ravel(), nN + ju])
-        vals = ca.vertcat(ca.vec(ca.vertcat(A, BJ)), tail_vals)
-        order = np.lexsort((rows, cols))
-        colind = np.concatenate([[0], np.cumsum(np.bincount(cols, minlength=self.nx))])
-        sp = ca.Sparsity(self.nx, self.nx, colind.tolist(), rows[order].tolist())
-        H = ca.MX(sp, vals[list(order)])
+        H = block_arrow_upper(n, N, 2 * n, ca.vertcat(A, BJ), tail)
         return ca.Function("coupled_hess_lag", [x, w_par, lam_f, lam_g], [H],
                            ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
 
