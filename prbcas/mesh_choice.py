@@ -64,8 +64,11 @@ def coarsest_mesh(beam: Beam, loads, tol: float = 1e-10, *, sample: int = 64, po
     Raises
     ------
     ValueError
-        For a tolerance, sample or point count out of range, or no loads.
+        For a beam that is not a Beam, a tolerance, sample or point count out of range, bad loads,
+        or sampled loads that fail on the reference mesh.
     """
+    if not isinstance(beam, Beam):
+        raise ValueError(f"beam must be a prbcas.Beam, got {type(beam).__name__}")
     if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not (0 < tol <= 1e-3):
         raise ValueError(f"tol must be a number in (0, 1e-3] (relative to S and in rad), got {tol!r}")
     for name, value, lo, hi in (("sample", sample, 2, 10_000), ("points", points, 2, 1000)):

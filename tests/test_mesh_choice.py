@@ -63,3 +63,8 @@ def test_bad_arguments_are_refused(kwargs, match):
     beam = prbcas.Beam.ctr_inner_tube()
     with pytest.raises(ValueError, match=match):
         prbcas.coarsest_mesh(beam, [[0.001, 0.0, 0.0]], **kwargs)
+
+
+def test_a_beam_that_is_not_a_beam_is_refused():
+    with pytest.raises(ValueError, match="beam must be a prbcas.Beam"):
+        prbcas.coarsest_mesh("ctr", [[0.001, 0.0, 0.0]])
