@@ -11,7 +11,8 @@ order), and both are measured the same way:
   :func:`prbcas.coarsest_mesh` picks for tol 1e-10 (its search is timed apart); best of
   ``--repeats``; every load must succeed (residual, stability and resolution checks);
 * **solve_bvp** (analytic Jacobians, warm-started along the same order, as in
-  ``continuum_throughput.py``) at the tolerances of ``--tols``; every load must succeed;
+  ``continuum_throughput.py``) at the tolerances of ``--tols``, best of ``--bvp-repeats`` sweeps
+  (both sides are best-of timings of whole sweeps); every load must succeed;
 * **accuracy**: the largest tip-position error over the loads, relative to S, against the
   Mesh(64, 8) reference (checked against DOP853 shooting in ``continuum_throughput.py``).
 
@@ -44,6 +45,7 @@ def main(argv=None):
     ap.add_argument("--meshes", default="16x5,8x5,5x5,3x5,3x4,2x4", help="prbcas meshes KxD")
     ap.add_argument("--tols", default="1e-6,1e-8,1e-10", help="solve_bvp tolerances")
     ap.add_argument("--repeats", type=int, default=15, help="prbcas timings: best of this many (each is ms)")
+    ap.add_argument("--bvp-repeats", type=int, default=3, help="solve_bvp timings: best of this many sweeps")
     args = ap.parse_args(argv)
     os.environ["PRBCAS_CACHE_DIR"] = tempfile.mkdtemp(prefix="prbcas_bench_wp_")  # compiles apart, not timed
 
@@ -80,9 +82,11 @@ def main(argv=None):
                      "iterations_mean": float(sol.iterations.mean())})
         print(rows[-1], flush=True)
     for tol in (float(t) for t in args.tols.split(",")):
-        t0 = time.perf_counter()
-        tips, _, nodes, ok = run_solve_bvp(W[order], EI, k0, S, tol)
-        secs = time.perf_counter() - t0
+        secs = np.inf  # best of --bvp-repeats whole sweeps: the same kind of figure as prbcas's
+        for _ in range(args.bvp_repeats):
+            t0 = time.perf_counter()
+            tips, _, nodes, ok = run_solve_bvp(W[order], EI, k0, S, tol)
+            secs = min(secs, time.perf_counter() - t0)
         err = float(np.abs(tips[:, :2] - ref.tips[order, :2]).max() / S)
         rows.append({"solver": "solve_bvp", "setting": f"tol {tol:g}", "unknowns": float(np.mean(nodes)) * 4,
                      "us_per_load": secs / len(sub) * 1e6, "tip_error_over_S": err, "failed": int((~ok).sum())})
@@ -130,8 +134,8 @@ def _markdown(d) -> str:
             + _bench.table(["solver", "setting", "unknowns per load", "µs per load", "max tip error / S",
                             "failed", "speed vs solve_bvp tol 1e-8"], table)
             + "\nTip errors against prbcas on Mesh(64, 8); about 1.2e-14·S is the round-off floor of that comparison. "
-              "prbcas: compiled engine, best of the repeats; "
-              "solve_bvp: analytic Jacobians, warm-started; its unknowns are 4 × its mean mesh nodes.\n"
+              "prbcas: compiled engine, best of the repeats; solve_bvp: analytic Jacobians, warm-started, best of "
+              "its repeated sweeps; its unknowns are 4 × its mean mesh nodes.\n"
             + (f"\n`prbcas.coarsest_mesh(beam, loads, tol=1e-10)` picked {d['coarsest_mesh']['mesh']} in "
                f"{d['coarsest_mesh']['search_s']:.2f} s (it solved {d['coarsest_mesh']['report']['n_sampled']} of the "
                "loads on a reference and on each candidate).\n" if "coarsest_mesh" in d else "")
