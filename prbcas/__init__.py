@@ -2,39 +2,42 @@
 
 The pipeline (see README.md), one subpackage or module per stage:
 
-    member          prbcas.elastica.beam        Beam (length, EI(s), κ0(s)), LoadSet (prbcas.loads)
-    continuum       prbcas.elastica             collocation (Eq. 3/9), Newton, IPOPT, solutions
-    sweep           prbcas.sweep, .executors    load order, chunks, serial / processes / Dask
-                    prbcas.continuum            solve_beam, solve_beams (the entry points)
-                    prbcas.mesh_choice          coarsest_mesh: the cheapest mesh checked against a fine one
-    PRB chain       prbcas.chain                symbolic chain (Eq. 5-7), equilibrium, PRBModel
-    fit             prbcas.fit                  Algorithm 2 (Eq. 10-14), Algorithm 1 (Eq. 8), classic
-    metrics         prbcas.metrics              Eq. (16)
+    member          prbcas.planar.member        Beam (length, EI(s), κ0(s)), LoadSet (prbcas.planar.loads)
+    continuum       prbcas.planar             collocation (Eq. 3/9), Newton, IPOPT, solutions
+    sweep           prbcas.planar.sweep, .executors    load order, chunks, serial / processes / Dask
+                    prbcas.planar.solve            solve_beam, solve_beams (the entry points)
+                    prbcas.planar.mesh_choice          coarsest_mesh: the cheapest mesh checked against a fine one
+    PRB chain       prbcas.planar.chain                symbolic chain (Eq. 5-7), equilibrium, PRBModel
+    fit             prbcas.planar.fit                  Algorithm 2 (Eq. 10-14), Algorithm 1 (Eq. 8), classic
+    metrics         prbcas.planar.metrics              Eq. (16)
     input / output  prbcas.io                   TOML configs, export (.casadi, C, JSON, MJCF, URDF)
     command line    prbcas.cli
 
     spatial         prbcas.spatial              Kirchhoff rod, spatial PRB chain, 3D Algorithm 2
 
-Shared by all: prbcas.profiles (profiles and expressions), prbcas.options (solver options),
-prbcas.status (the Status enum), prbcas.continuation (the one load homotopy).
+Shared by all: prbcas.core.profiles (profiles and expressions), prbcas.core.options (solver options),
+prbcas.core.status (the Status enum), prbcas.core.continuation (the one load homotopy).
 """
 
+from . import moved as _moved
 from . import spatial  # the spatial sibling: prbcas.spatial.Rod, solve_rod, fit_prb, ...
-from .chain import Equilibrium, PRBModel, SingularConfigurationError, UnobservableWrenchWarning
-from .continuum import solve_beam, solve_beams
-from .elastica import BatchSolution, Beam, BeamSolution, Mesh
+from .core.executors import DaskExecutor, ProcessExecutor, SerialExecutor
+from .core.options import ChainOptions, ContinuumOptions, IpoptOptions, NewtonOptions
+from .core.status import Status
 from .estimation import estimate_wrench_from_shape, estimate_wrench_from_tip, observability
-from .executors import DaskExecutor, ProcessExecutor, SerialExecutor
-from .fit import FitError, FitWarning, chen_3r, fit_prb, fit_prb_coupled, howell_1r, su_3r
 from .io.config import ConfigError, load_config
 from .io.export import export_model, read_model, write_model
 from .io.mjcf import to_mjcf
 from .io.urdf import to_urdf
-from .loads import LoadSet
-from .mesh_choice import coarsest_mesh
-from .metrics import evaluate
-from .options import ChainOptions, ContinuumOptions, IpoptOptions, NewtonOptions
-from .status import Status
+from .planar import BatchSolution, Beam, BeamSolution, Mesh
+from .planar.chain import Equilibrium, PRBModel, SingularConfigurationError, UnobservableWrenchWarning
+from .planar.fit import FitError, FitWarning, chen_3r, fit_prb, fit_prb_coupled, howell_1r, su_3r
+from .planar.loads import LoadSet
+from .planar.mesh_choice import coarsest_mesh
+from .planar.metrics import evaluate
+from .planar.solve import solve_beam, solve_beams
+
+_moved.install()  # old module paths (prbcas.chain, prbcas.elastica, ...) keep working, with a warning
 
 __version__ = "0.1.0"
 
@@ -47,3 +50,8 @@ __all__ = [
     "estimate_wrench_from_shape", "estimate_wrench_from_tip", "observability", "spatial",
     "SingularConfigurationError", "UnobservableWrenchWarning", "coarsest_mesh",
 ]
+
+
+def __getattr__(name: str):
+    # prbcas.chain, prbcas.options, ...: old submodule names, through prbcas.moved (with a warning)
+    return _moved.moved_attribute(name)

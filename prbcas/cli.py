@@ -32,10 +32,9 @@ import casadi as ca
 import numpy as np
 
 from . import reproduce
-from .continuum import solve_beam, solve_beams
-from .elastica.buckling import buckling_load_factor
+from .core.limits import MAX_DOF
+from .core.status import Status
 from .estimation.command import add_estimate_parser
-from .fit import FitError, FitWarning, fit_prb
 from .io.config import ConfigError, load_config
 from .io.export import (
     C_NAME,
@@ -49,11 +48,12 @@ from .io.export import (
     robot_model_texts,
 )
 from .io.files import check_output_dir, commit_files
-from .limits import MAX_DOF
-from .metrics import ERROR_KEYS, evaluate
+from .planar.buckling import buckling_load_factor
+from .planar.fit import FitError, FitWarning, fit_prb
+from .planar.metrics import ERROR_KEYS, evaluate
+from .planar.solve import solve_beam, solve_beams
 from .reproduce import STUDIES, STUDY_NEEDS  # noqa: F401  (the registry, also read as cli.STUDIES)
 from .spatial import command as spatial_command
-from .status import Status
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_WRITE, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 
@@ -172,7 +172,7 @@ def _fit_document_extra(cfg, sol, errors: dict) -> dict:
         "versions": {"prbcas": _version(), "casadi": ca.__version__},
         "method": "decoupled (Algorithm 2): IK from the continuum shape (Eq. 10), stiffness by Eq. (14)"
                   + (", chord links" if cfg.links == "chord" else ""),
-        "error_units": "percent (Eq. 16; see prbcas.metrics)",
+        "error_units": "percent (Eq. 16; see prbcas.planar.metrics)",
     }
 
 
@@ -329,7 +329,8 @@ def _positive_int(text: str) -> int:
 def _dof(text: str) -> int:
     value = _positive_int(text)
     if value > MAX_DOF:
-        raise argparse.ArgumentTypeError(f"must be an integer in [1, {MAX_DOF}] (prbcas.limits.MAX_DOF), got {value}")
+        raise argparse.ArgumentTypeError(f"must be an integer in [1, {MAX_DOF}] (prbcas.core.limits.MAX_DOF), "
+                                         f"got {value}")
     return value
 
 

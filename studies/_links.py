@@ -14,7 +14,7 @@ import numpy as np
 import prbcas
 from prbcas import plotting
 
-QUANTITIES = ("k1", "k2", *prbcas.metrics.ERROR_KEYS)
+QUANTITIES = ("k1", "k2", *prbcas.planar.metrics.ERROR_KEYS)
 
 
 def fit_and_evaluate(beam, sol, dofs, links: str):

@@ -42,7 +42,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import prbcas  # noqa: E402
-from prbcas.metrics import LeftOutLoadsWarning  # noqa: E402
+from prbcas.planar.metrics import LeftOutLoadsWarning  # noqa: E402
 
 NAME = "alg1_vs_alg2"
 DOFS = (3, 4, 5, 10, 20)

@@ -43,15 +43,15 @@ import v_a_catheter  # noqa: E402
 import v_b_ctr  # noqa: E402
 
 import prbcas  # noqa: E402
-from prbcas.fit.decoupled import eq14_stiffness  # noqa: E402
-from prbcas.fit.joints import inverse_kinematics  # noqa: E402
+from prbcas.planar.fit.decoupled import eq14_stiffness  # noqa: E402
+from prbcas.planar.fit.joints import inverse_kinematics  # noqa: E402
 
 NAME = "chord_links"
 DOFS = (3, 4, 10, 20)
 MEMBERS = (("CTR tube (V-B)", prbcas.Beam.ctr_inner_tube, v_b_ctr.loads),
            ("catheter (V-A)", prbcas.Beam.catheter, v_a_catheter.loads),
            ("variable-curvature tube (V-C)", prbcas.Beam.variable_curvature_tube, v_b_ctr.loads))
-KEYS = prbcas.metrics.ERROR_KEYS
+KEYS = prbcas.planar.metrics.ERROR_KEYS
 
 
 def tip_angle_corrections(model, beam, sol) -> dict:

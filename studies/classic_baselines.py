@@ -23,7 +23,7 @@ shooting along the load path (the other angles).
 Algorithm 2 (:func:`prbcas.fit_prb`, n = 1, 3, 5, 10, equal segments) is fitted once on the whole
 load set of this study (all five load cases, all magnitudes) and evaluated on the same loads, as
 the paper does for its tables. The classic models use their published coefficients
-(:mod:`prbcas.fit.classic`).
+(:mod:`prbcas.planar.fit.classic`).
 
 Writes ``studies/results/classic_baselines.{csv,md}`` and ``figures/classic_baselines.png``.
 Run ``python studies/classic_baselines.py`` (≈ 15 s) or ``main(quick=True)`` (fewer loads).
@@ -42,8 +42,8 @@ from scipy.optimize import brentq, root_scalar
 from scipy.special import ellipe, ellipeinc, ellipk, ellipkinc
 
 import prbcas
-from prbcas.chain import chain_functions
-from prbcas.fit.classic import chen_3r, howell_1r, su_3r
+from prbcas.planar.chain import chain_functions
+from prbcas.planar.fit.classic import chen_3r, howell_1r, su_3r
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "studies" / "results"
@@ -266,7 +266,7 @@ def write_markdown(rows, models, labels, meta, path: Path):
         "loads at the other angles.",
         "",
         "Algorithm 2 is fitted (Eq. 14) once per n on all loads of this table and evaluated on the same "
-        "loads. The classic models use their published coefficients (`prbcas.fit.classic`). Howell's 1R "
+        "loads. The classic models use their published coefficients (`prbcas.planar.fit.classic`). Howell's 1R "
         "values are those for a vertical force (n = 0); Howell publishes other γ, K_Θ for inclined forces "
         "and for an end moment (γ = 0.7346, K_Θ = 1.5164), not used here, so the 1R rows away from "
         "ψ = 90° show the cost of using the vertical-force model outside its design load.",

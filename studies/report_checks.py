@@ -37,7 +37,7 @@ import v_a_catheter  # noqa: E402
 import v_b_ctr  # noqa: E402
 
 import prbcas  # noqa: E402
-from prbcas.fit.joints import inverse_kinematics, model_joint_arc_lengths  # noqa: E402
+from prbcas.planar.fit.joints import inverse_kinematics, model_joint_arc_lengths  # noqa: E402
 
 NAME = "report_checks"
 IK_DOFS = (3, 4, 10, 20)

@@ -103,7 +103,7 @@ def combination_study(beam, sol, combos, progress):
     for i, l in enumerate(C.progress_iter(combos, progress, "V-A 82 length combinations", total=len(combos))):
         m = prbcas.fit_prb(beam, dof=3, lengths=l, solution=sol)
         e = prbcas.evaluate(m, beam, solution=sol)
-        rows.append([i + 1, *l, *(m.stiffness / 1000), *(e[k] for k in prbcas.metrics.ERROR_KEYS)])
+        rows.append([i + 1, *l, *(m.stiffness / 1000), *(e[k] for k in prbcas.planar.metrics.ERROR_KEYS)])
     return np.array(rows)
 
 
@@ -219,9 +219,10 @@ def main(quick: bool = False, progress: bool = True) -> dict:
     for n in dofs:
         for tag, ms, es in (("polar 11x31x10", models, errors), ("cartesian 11x31x10", models_c, errors_c)):
             rows.append([n, tag, ms[n].stiffness[0] / 1000, ms[n].stiffness[1] / 1000,
-                         *(es[n][k] for k in prbcas.metrics.ERROR_KEYS)])
+                         *(es[n][k] for k in prbcas.planar.metrics.ERROR_KEYS)])
     C.write_table(res_dir, "v_a_grid_sensitivity",
-                  ["dof", "grid", "k1 (N·m/rad)", "k2 (N·m/rad)", *(f"{k} (%)" for k in prbcas.metrics.ERROR_KEYS)],
+                  ["dof", "grid", "k1 (N·m/rad)", "k2 (N·m/rad)", 
+                   *(f"{k} (%)" for k in prbcas.planar.metrics.ERROR_KEYS)],
                   rows, "V-A: sensitivity of Tables I-II to the 3410-load grid (stated EI)",
                   "Left-out counts are summed over the table's models (both grids, every DoF).",
                   left_out=C.combined_left_out([*(errors[n] for n in dofs), *(errors_c[n] for n in dofs)]))
@@ -231,7 +232,7 @@ def main(quick: bool = False, progress: bool = True) -> dict:
     with C.timed(timing, "combinations"):
         arr = combination_study(beam, sol, combos, progress)
     cols = ["index", "l1 (mm)", "l2 (mm)", "l3 (mm)", "k1 (N·m/rad)", "k2 (N·m/rad)", "k3 (N·m/rad)",
-            *(f"{k} (%)" for k in prbcas.metrics.ERROR_KEYS)]
+            *(f"{k} (%)" for k in prbcas.planar.metrics.ERROR_KEYS)]
     exy = arr[:, 7] + arr[:, 8]
     best = {"e_x+e_y": int(arr[np.argmin(exy), 0]), "e_theta": int(arr[np.argmin(arr[:, 9]), 0])}
     best_lengths = {k: arr[v - 1, 1:4].tolist() for k, v in best.items()}
@@ -244,10 +245,10 @@ def main(quick: bool = False, progress: bool = True) -> dict:
     summary = {
         "study": "V-A", "quick": quick, "n_loads": len(L), "n_failed": sol.n_failed, "EI": EI,
         "implied_EI": imp, "stiffness_N_mm_per_rad": {n: models[n].stiffness.tolist() for n in dofs},
-        "errors": {n: {k: errors[n][k] for k in prbcas.metrics.ERROR_KEYS} for n in dofs},
+        "errors": {n: {k: errors[n][k] for k in prbcas.planar.metrics.ERROR_KEYS} for n in dofs},
         "worst_stiffness_cell": C.worst(k_cells), "worst_error_cell": C.worst(e_cells),
         "worst_stiffness_cell_implied_EI": C.worst(k_imp),
-        "chord_links_errors": {n: {k: chord_errors[n][k] for k in prbcas.metrics.ERROR_KEYS} for n in dofs},
+        "chord_links_errors": {n: {k: chord_errors[n][k] for k in prbcas.planar.metrics.ERROR_KEYS} for n in dofs},
         "n_combinations": len(combos), "best_combination": best, "best_combination_lengths": best_lengths,
         "timing_s": timing,
     }

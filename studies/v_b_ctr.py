@@ -36,7 +36,7 @@ import paper_values as P  # noqa: E402
 
 import prbcas  # noqa: E402
 from prbcas import plotting  # noqa: E402
-from prbcas.fit.joints import inverse_kinematics  # noqa: E402
+from prbcas.planar.fit.joints import inverse_kinematics  # noqa: E402
 
 NAME = "v_b_ctr"
 FIG3_DOFS = (3, 4, 10, 30)
@@ -52,8 +52,8 @@ def loads(quick: bool) -> prbcas.LoadSet:
 def force_error_readings(model, beam, sol) -> dict:
     """Eq. (16) force errors under each reading of ŵ and of the normaliser, plus diagnostics."""
     out = {}
-    for est in prbcas.metrics.WRENCH_ESTIMATES:
-        for norm in prbcas.metrics.FORCE_NORMALISERS:
+    for est in prbcas.planar.metrics.WRENCH_ESTIMATES:
+        for norm in prbcas.planar.metrics.FORCE_NORMALISERS:
             e = prbcas.evaluate(model, beam, solution=sol, wrench_estimate=est, force_normaliser=norm)
             out[f"{est}/{norm}"] = (e["e_fx"], e["e_fy"], e["e_m"])
     e = prbcas.evaluate(model, beam, solution=sol, details=True)
@@ -253,11 +253,11 @@ def main(quick: bool = False, progress: bool = True) -> dict:
     summary = {
         "study": "V-B", "quick": quick, "n_loads": len(L), "n_failed": sol.n_failed,
         "stiffness_N_mm_per_rad": {n: models[n].stiffness.tolist() for n in fit_dofs},
-        "errors": {n: {k: errors[n][k] for k in prbcas.metrics.ERROR_KEYS} for n in dofs},
+        "errors": {n: {k: errors[n][k] for k in prbcas.planar.metrics.ERROR_KEYS} for n in dofs},
         "worst_stiffness_cell": C.worst(k_cells), "worst_error_cell": C.worst(e_cells),
         "force_error_readings": readings, "fig3_tip_errors_mm": tip_errors, "timing_s": timing,
         "chord_links": {"stiffness_N_mm_per_rad": {n: chord_models[n].stiffness.tolist() for n in dofs},
-                        "errors": {n: {k: chord_errors[n][k] for k in prbcas.metrics.ERROR_KEYS} for n in dofs},
+                        "errors": {n: {k: chord_errors[n][k] for k in prbcas.planar.metrics.ERROR_KEYS} for n in dofs},
                         "e_x_arc_over_chord": _links.ratio_summary(errors, chord_errors)},
         "distinct_loads": distinct,
     }

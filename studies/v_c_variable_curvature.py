@@ -65,7 +65,7 @@ def main(quick: bool = False, progress: bool = True) -> dict:
     summary = {
         "study": "V-C", "quick": quick, "n_loads": len(L), "n_failed": sol.n_failed, "theta0": theta0,
         "stiffness_N_mm_per_rad": {n: models[n].stiffness.tolist() for n in dofs},
-        "errors": {n: {k: errors[n][k] for k in prbcas.metrics.ERROR_KEYS} for n in dofs},
+        "errors": {n: {k: errors[n][k] for k in prbcas.planar.metrics.ERROR_KEYS} for n in dofs},
         "worst_stiffness_cell": C.worst(k_cells), "worst_error_cell": C.worst(e_cells), "timing_s": timing,
     }
     C.write_json(res_dir / f"{NAME}.json", summary)

@@ -110,7 +110,7 @@ def main(quick: bool = False, progress: bool = True) -> dict:
         "study": "V-D", "quick": quick, "n_loads": len(L), "n_failed": sol.n_failed, "EI0": EI0,
         "implied_factor": sc, "implied_EI0": EI0_imp,
         "stiffness_N_mm_per_rad": {n: models[n].stiffness.tolist() for n in dofs},
-        "errors": {n: {k: errors[n][k] for k in prbcas.metrics.ERROR_KEYS} for n in dofs},
+        "errors": {n: {k: errors[n][k] for k in prbcas.planar.metrics.ERROR_KEYS} for n in dofs},
         "worst_stiffness_cell": C.worst(k_cells), "worst_error_cell": C.worst(e_cells),
         "worst_stiffness_cell_implied": C.worst(k_imp), "worst_error_cell_implied": C.worst(e_imp),
         "timing_s": timing,

@@ -1,6 +1,6 @@
 """The chain's O(n) closed forms and batch Newton (issue 20), and which equilibrium it returns (issue 14).
 
-References: the symbolic CasADi Functions of prbcas.chain.symbolic (exact AD derivatives), NumPy's
+References: the symbolic CasADi Functions of prbcas.planar.chain.symbolic (exact AD derivatives), NumPy's
 eigenvalues of the AD Hessian, and a fine load continuation with CasADi's own 'newton' rootfinder.
 """
 
@@ -9,9 +9,9 @@ import pytest
 
 import prbcas
 from prbcas import Status
-from prbcas.chain import chain_functions
-from prbcas.chain.equilibrium import chain_arrays
-from prbcas.chain.symbolic import chain_newton
+from prbcas.planar.chain import chain_functions
+from prbcas.planar.chain.equilibrium import chain_arrays
+from prbcas.planar.chain.symbolic import chain_newton
 
 
 def _random_model(rng, n):
@@ -159,7 +159,7 @@ def test_tall_least_squares_matches_lapack_per_system(m, cond):
     """The stacked Householder least squares of estimate_wrench against numpy.linalg.lstsq, one
     system at a time; tolerance from the least-squares perturbation bound, ~ m·eps·cond²·‖r‖/‖A‖‖x‖
     + m·eps·cond (here with residual, so the cond² term counts)."""
-    from prbcas.chain.least_squares import tall_least_squares
+    from prbcas.planar.chain.least_squares import tall_least_squares
 
     rng = np.random.default_rng(11)
     N, k = 40, 3
@@ -175,7 +175,7 @@ def test_tall_least_squares_matches_lapack_per_system(m, cond):
 
 
 def test_tall_least_squares_refuses_wide_systems():
-    from prbcas.chain.least_squares import tall_least_squares
+    from prbcas.planar.chain.least_squares import tall_least_squares
 
     with pytest.raises(ValueError, match="m >= k"):
         tall_least_squares(np.ones((2, 2, 3)), np.ones((2, 2)))

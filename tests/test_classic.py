@@ -1,4 +1,4 @@
-"""The classic PRB models (prbcas.fit.classic) against their sources' claims and closed-form elastica.
+"""The classic PRB models (prbcas.planar.fit.classic) against their sources' claims and closed-form elastica.
 
 References are independent of prbcas's continuum solver: the Bisshopp–Drucker elliptic integrals
 and solve_ivp shooting of tests/references.py, the circular arc of a pure end moment, and the
@@ -16,8 +16,8 @@ from references import bisshopp_drucker, shooting
 from scipy.optimize import brentq
 
 import prbcas
-from prbcas.chain import chain_functions
-from prbcas.fit.classic import CHEN_3R, HOWELL_1R, SU_3R, chen_3r, howell_1r, su_3r
+from prbcas.planar.chain import chain_functions
+from prbcas.planar.fit.classic import CHEN_3R, HOWELL_1R, SU_3R, chen_3r, howell_1r, su_3r
 
 L, EI = 50.0, 17.185  # the V-A catheter; every check below is dimensionless
 BEAM = prbcas.Beam(L, EI)

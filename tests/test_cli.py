@@ -13,7 +13,7 @@ import pytest
 import prbcas
 from prbcas import PRBModel, cli, fit_prb, solve_beam, solve_beams
 from prbcas.io.config import load_config
-from prbcas.metrics import ERROR_KEYS
+from prbcas.planar.metrics import ERROR_KEYS
 
 SMALL = """\
 [beam]

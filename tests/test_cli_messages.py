@@ -14,7 +14,7 @@ import pytest
 
 import prbcas
 from prbcas import cli
-from prbcas.elastica.buckling import buckling_load_factor
+from prbcas.planar.buckling import buckling_load_factor
 
 EI, S = 88.8, 27.0
 

@@ -5,7 +5,7 @@ import pytest
 from references import bisshopp_drucker, shooting
 
 import prbcas
-from prbcas.elastica.collocation import Mesh, discretise
+from prbcas.planar.collocation import Mesh, discretise
 
 
 @pytest.mark.parametrize("tip_angle", [0.3, 1.0, 2.5])
@@ -133,7 +133,7 @@ def test_batch_matches_single_solves_and_shapes():
 
 
 def test_failed_load_is_reported_not_nan(monkeypatch):
-    from prbcas.elastica import solvers
+    from prbcas.planar import solvers
 
     beam = prbcas.Beam(1.0, 1.0)
     loads = prbcas.LoadSet([[0, 1.0, 0], [0, 2.0, 0]])

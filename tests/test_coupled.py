@@ -1,4 +1,4 @@
-"""Algorithm 1 (prbcas.fit.coupled): convergence, the reduced against the full formulation, the
+"""Algorithm 1 (prbcas.planar.fit.coupled): convergence, the reduced against the full formulation, the
 structured Hessian against CasADi's own, objectives against independent NumPy evaluations."""
 
 from __future__ import annotations
@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 import prbcas
-from prbcas.fit.coupled import fit_prb_coupled, objectives
-from prbcas.fit.coupled_nlp import CoupledNLP
-from prbcas.fit.joints import inverse_kinematics
+from prbcas.planar.fit.coupled import fit_prb_coupled, objectives
+from prbcas.planar.fit.coupled_nlp import CoupledNLP
+from prbcas.planar.fit.joints import inverse_kinematics
 
 
 @pytest.fixture(scope="module")
@@ -161,7 +161,7 @@ def test_structured_hessian_equals_casadi_automatic(ctr, n, hessian):
 
 
 def _gauss_newton_reference(nlp, x, weight, lam_f):
-    from prbcas.fit.coupled_terms import THETA_REF, load_terms
+    from prbcas.planar.fit.coupled_terms import THETA_REF, load_terms
 
     n, N, nN = nlp.n, nlp.N, nlp.nN
     X = ca.MX.sym("x", nlp.nx)

@@ -32,7 +32,7 @@ from prbcas.estimation import (
     export_estimator,
     observability,
 )
-from prbcas.fit.joints import inverse_kinematics
+from prbcas.planar.fit.joints import inverse_kinematics
 
 CTR = Beam.ctr_inner_tube()
 CATHETER = Beam.catheter()
@@ -72,8 +72,8 @@ def _fd_crb(beam, w, point_s, curvature_s, sigmas, mesh=None, h=None):
 # -- the measurement model ---------------------------------------------------------------------------
 def test_measurement_model_is_the_collocation_shape_and_its_derivative():
     """Prediction = BeamSolution.shape / κ0 + m/EI; dŷ/dw = central differences of solve_beam."""
-    from prbcas.elastica.collocation import discretise
     from prbcas.estimation.sensors import MeasurementModel
+    from prbcas.planar.collocation import discretise
 
     sol = solve_beam(CTR, W_CTR)
     s = np.array([0.0, 0.3, 5.4, 13.0, 26.99, 27.0])

@@ -36,7 +36,7 @@ from scipy.integrate import solve_ivp
 
 import prbcas
 from prbcas import Beam, LoadSet, Mesh, PRBModel, fit_prb, solve_beam, solve_beams
-from prbcas.profiles.expressions import ExpressionError, SafeExpression
+from prbcas.core.profiles.expressions import ExpressionError, SafeExpression
 
 EXPLORE = os.environ.get("PRBCAS_HYPOTHESIS", "") == "explore"
 
@@ -713,7 +713,7 @@ def test_fit_with_every_load_failed_writes_nothing_and_exits_1(tmp_path, capsys,
 
 def test_solve_that_fails_prints_valid_json_with_its_status_and_exits_1(tmp_path, capsys, monkeypatch):
     from prbcas import cli
-    from prbcas.elastica.solution import BeamSolution
+    from prbcas.planar.solution import BeamSolution
 
     def failed_solve(beam, wrench, **kw):
         good = solve_beam(beam, wrench, **kw)
@@ -802,7 +802,7 @@ def test_a_failed_write_leaves_no_partial_file(tmp_path, monkeypatch):
 def test_newton_does_not_return_an_unstable_equilibrium():
     beam = Beam.catheter()  # EI = 17.185 N·mm², S = 50 mm: Euler load π²EI/(4S²) = 0.017 N
     w = [-0.1, 1e-4, 0.0]  # axial compression 6× the Euler load, a small lateral force
-    from prbcas.elastica.collocation import discretise
+    from prbcas.planar.collocation import discretise
 
     col = discretise(beam)
     newton = solve_beam(beam, w, solver="newton")
@@ -848,11 +848,11 @@ import signal  # noqa: E402
 import casadi as ca  # noqa: E402
 
 from prbcas.cli import main as cli_main  # noqa: E402
-from prbcas.elastica import compiled as compiled_cache  # noqa: E402
+from prbcas.core.limits import MAX_DOF  # noqa: E402
 from prbcas.io import export as export_io  # noqa: E402
 from prbcas.io import files as files_io  # noqa: E402
 from prbcas.io.export import export_model, read_model  # noqa: E402
-from prbcas.limits import MAX_DOF  # noqa: E402
+from prbcas.planar import compiled as compiled_cache  # noqa: E402
 
 SMALL_CONFIG = GOOD_CONFIG.replace("f = [0.0, 0.0075, 3]", "f = [0.0, 0.0075, 2]").replace(
     'psi = [0.0, "2*pi", 5]', 'psi = [0.0, "2*pi", 3]')
@@ -964,7 +964,7 @@ def _tiny_functions():
 @pytest.mark.skipif(compiled_cache.compiler() is None, reason="needs a C compiler")
 def test_a_truncated_cached_library_is_rebuilt_never_loaded(tmp_path, monkeypatch, capsys):
     """Issue: `truncate -s 150000` of the cached engine, then PRBCAS_COMPILE=1 → bus error (exit 135)."""
-    from prbcas.elastica import compiled
+    from prbcas.planar import compiled
 
     monkeypatch.setenv("PRBCAS_CACHE_DIR", str(tmp_path / "cache"))
     fns = _tiny_functions()
@@ -988,7 +988,7 @@ def test_a_truncated_cached_library_is_rebuilt_never_loaded(tmp_path, monkeypatc
 
 def test_a_recipe_entry_naming_another_file_is_ignored(tmp_path, monkeypatch):
     """A recipe entry is trusted only to name a verified engine library in the cache folder itself."""
-    from prbcas.elastica import compiled
+    from prbcas.planar import compiled
 
     monkeypatch.setenv("PRBCAS_CACHE_DIR", str(tmp_path))
     (tmp_path / "secret.so").write_bytes(b"x")
@@ -1001,7 +1001,7 @@ def test_a_recipe_entry_naming_another_file_is_ignored(tmp_path, monkeypatch):
 @pytest.mark.parametrize("where", ["cache dir is a file", "no home directory"])
 def test_an_unusable_cache_falls_back_to_the_vm_with_one_notice(tmp_path, monkeypatch, capsys, where):
     """Issue: PRBCAS_CACHE_DIR set to a file, or HOME=/proc/self/nohome → FileExistsError/FileNotFoundError."""
-    from prbcas.elastica import compiled
+    from prbcas.planar import compiled
 
     if where == "cache dir is a file":
         (tmp_path / "afile").write_text("x")
@@ -1252,7 +1252,7 @@ def test_a_bad_profile_through_the_command_exits_2(tmp_path, capsys):
 ])
 def test_a_callable_profile_is_checked_at_the_meshs_quadrature_points(label, EI):
     """A callable can only be sampled: its values where the solve uses them are checked before solving."""
-    from prbcas.elastica.collocation import discretise
+    from prbcas.planar.collocation import discretise
 
     assert np.isclose(discretise(Beam(5.0, 1.0)).quad_s, Q, rtol=0, atol=1e-12).any()  # Q is a Gauss point
     assert not np.isclose(np.linspace(0.0, 5.0, 2001), Q, rtol=0, atol=1e-12).any()  # the samples miss it
@@ -1274,7 +1274,7 @@ def _expressions(draw, depth=3):
         return f"({draw(_expressions(depth - 1))} {op} {draw(_expressions(depth - 1))})"
     if kind == "pow":
         return f"({draw(_expressions(depth - 1))})**{draw(st.sampled_from(['2', '3', '-1', '0.5', '-2', 's']))}"
-    fn = draw(st.sampled_from(sorted(prbcas.profiles.expressions.FUNCTIONS)))
+    fn = draw(st.sampled_from(sorted(prbcas.core.profiles.expressions.FUNCTIONS)))
     return f"{fn}({draw(_expressions(depth - 1))})"
 
 
@@ -1284,7 +1284,7 @@ def test_interval_bounds_contain_every_value(text, a, width):
     """Soundness of the interval arithmetic against the plain evaluation at 257 points of [a, b]:
     every finite value lies inside the computed interval of its piece, and a piece whose interval
     is marked as proven has no NaN or infinity."""
-    from prbcas.profiles.intervals import _Evaluator
+    from prbcas.core.profiles.intervals import _Evaluator
 
     expr = SafeExpression(text)
     b = a + width
@@ -1444,7 +1444,7 @@ def test_a_bad_model_file_through_export_exits_2_quickly_and_writes_nothing(tmp_
 
 
 def test_the_dof_bound_is_the_same_for_fits_model_files_and_exports(tmp_path):
-    assert MAX_DOF == prbcas.fit.joints.MAX_DOF == 200
+    assert MAX_DOF == prbcas.planar.fit.joints.MAX_DOF == 200
     with pytest.raises(ValueError, match="<= 200"):
         fit_prb(Beam(5.0, 1.0), LoadSet([0, 0, 0.1]), dof=201)
     big = PRBModel(np.full(201, 0.1), np.ones(201), np.zeros(201))

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import prbcas
-from prbcas.elastica.collocation import Mesh
+from prbcas.planar.collocation import Mesh
 
 FINE = Mesh(64, 8)
 

@@ -1,4 +1,4 @@
-"""prbcas.metrics.evaluate and the tip-pose wrench estimate (prbcas.chain.tip_ik).
+"""prbcas.planar.metrics.evaluate and the tip-pose wrench estimate (prbcas.planar.chain.tip_ik).
 
 References: the model's own forward equilibrium (a tip pose the model produces under a known
 wrench must give that wrench back), SciPy's SLSQP on the minimum-energy inverse problem, and
@@ -14,9 +14,9 @@ import pytest
 from scipy.optimize import minimize
 
 import prbcas
-from prbcas.chain import Equilibrium
-from prbcas.chain.tip_ik import tip_inverse
-from prbcas.metrics import ERROR_KEYS, LeftOutLoadsWarning
+from prbcas.planar.chain import Equilibrium
+from prbcas.planar.chain.tip_ik import tip_inverse
+from prbcas.planar.metrics import ERROR_KEYS, LeftOutLoadsWarning
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,4 @@
-"""The batch Newton engine (prbcas.elastica.newton) and the executors (prbcas.executors).
+"""The batch Newton engine (prbcas.planar.newton) and the executors (prbcas.core.executors).
 
 References: per-load ``solve_beam`` (the same equations one load at a time), CasADi's own
 ``rootfinder('newton')`` on the collocation's gradient (the engine's Newton is written
@@ -14,8 +14,8 @@ import pytest
 import prbcas
 from prbcas import executors as parallel
 from prbcas import sweep
-from prbcas.elastica import compiled, newton, solvers
-from prbcas.elastica.collocation import discretise
+from prbcas.planar import compiled, newton, solvers
+from prbcas.planar.collocation import discretise
 
 
 def _loads(n_f=4, n_psi=5, n_m=3):

@@ -176,7 +176,7 @@ def test_bad_fit_input():
 
 
 def test_failed_loads_are_left_out_and_counted(monkeypatch):
-    from prbcas.elastica import solvers
+    from prbcas.planar import solvers
 
     beam = prbcas.Beam(10.0, 2.0)
     loads = prbcas.LoadSet.grid(m=(0.1, 0.4, 4))
@@ -196,8 +196,8 @@ def test_failed_loads_are_left_out_and_counted(monkeypatch):
 
 @pytest.mark.parametrize("n", [1, 2, 3, 6, 15])
 def test_stability_pivots_agree_with_eigenvalues(n):
-    """The O(n²) LDL-pivot test of ∇²V (prbcas.chain.symbolic) against NumPy's eigenvalues of the AD Hessian."""
-    from prbcas.chain import chain_functions, equilibrium
+    """The O(n²) LDL-pivot test of ∇²V (prbcas.planar.chain.symbolic) against NumPy's eigenvalues of the AD Hessian."""
+    from prbcas.planar.chain import chain_functions, equilibrium
 
     rng = np.random.default_rng(n)
     seen = set()
@@ -256,7 +256,7 @@ def test_chord_angles_follow_the_tangent_beyond_pi_per_segment():
 
     Each chord turns 10/3 rad > π from the previous one, which chord-to-chord unwrapping cannot follow.
     """
-    from prbcas.fit.joints import inverse_kinematics
+    from prbcas.planar.fit.joints import inverse_kinematics
 
     S, turn = 50.0, 10.0
     r = S / turn
@@ -281,8 +281,8 @@ def test_fit_under_moments_turning_ten_radians():
 def test_poor_fit_warns_and_says_so_in_the_json(tmp_path):
     """Moments to 120 N·mm coil each of 3 segments by 6.7 rad, more than a full turn: no chord follows
     it. The fit warns and records it; 6 DoF (3.3 rad a segment) represents the member exactly."""
-    from prbcas.fit import FitWarning
-    from prbcas.fit.errors import POOR_FIT_RESIDUAL
+    from prbcas.planar.fit import FitWarning
+    from prbcas.planar.fit.errors import POOR_FIT_RESIDUAL
 
     beam = prbcas.Beam(50.0, 300.0)
     sol = prbcas.solve_beams(beam, prbcas.LoadSet.grid(m=(0, 120, 13)))
@@ -300,8 +300,8 @@ def test_poor_fit_warns_and_says_so_in_the_json(tmp_path):
 
 
 def test_fit_failures_raise_fit_error():
-    from prbcas.fit import FitError
-    from prbcas.fit.decoupled import eq14_stiffness
+    from prbcas.planar.fit import FitError
+    from prbcas.planar.fit.decoupled import eq14_stiffness
 
     beam = prbcas.Beam(10.0, 2.0)
     with pytest.raises(FitError, match="never deflect"):  # axial tension bends nothing

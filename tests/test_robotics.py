@@ -23,8 +23,8 @@ from scipy.optimize import brentq
 
 import prbcas
 from prbcas import PRBModel, cli, to_mjcf, to_urdf, write_model
-from prbcas.chain import chain_functions
 from prbcas.io.urdf import NAMESPACE
+from prbcas.planar.chain import chain_functions
 
 #: Tip wrenches in units of (k̄/S, k̄/S, k̄): deflections of a few tenths of a radian for every model.
 UNIT_WRENCHES = 0.5 * np.array([[0.5, -0.8, 0.6], [-0.6, 1.0, -0.4], [0.0, 0.0, 0.8], [-1.0, -0.3, 0.0]])

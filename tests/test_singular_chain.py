@@ -120,7 +120,7 @@ def test_estimate_wrench_at_a_bent_chain_is_exact_and_silent():
 def test_rcond_estimate_brackets_the_eigenvalue_ratio_and_matches_its_casadi_form():
     """q ∈ [R/m², R] with R = λ_min/λ_max of G (reference: numpy's eigvalsh), and the symbolic form
     used by the export gives the numpy value."""
-    from prbcas.chain import observability as obs
+    from prbcas.planar.chain import observability as obs
 
     rng = np.random.default_rng(14)
     for m in (1, 2, 3):

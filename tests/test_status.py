@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 import prbcas
-from prbcas.elastica import solvers
-from prbcas.elastica.collocation import discretise
+from prbcas.planar import solvers
+from prbcas.planar.collocation import discretise
 
 
 @pytest.fixture(scope="module")

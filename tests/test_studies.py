@@ -186,7 +186,8 @@ def test_force_error_readings_include_the_default_and_the_consistency_check(runs
     r = runs["v_b_ctr"]["force_error_readings"][3]
     import prbcas
 
-    assert set(f"{a}/{b}" for a in prbcas.metrics.WRENCH_ESTIMATES for b in prbcas.metrics.FORCE_NORMALISERS) <= set(r)
+    metrics = prbcas.planar.metrics
+    assert set(f"{a}/{b}" for a in metrics.WRENCH_ESTIMATES for b in metrics.FORCE_NORMALISERS) <= set(r)
     assert max(r["equilibrium/max"]) < 1e-6  # the chain's own equilibrium reproduces w
     assert runs["v_b_ctr"]["errors"][3]["e_fx"] == pytest.approx(r["ik/max"][0])
 

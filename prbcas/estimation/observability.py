@@ -13,8 +13,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..continuum import solve_beam
-from ..elastica.collocation import discretise
+from ..planar.collocation import discretise
+from ..planar.solve import solve_beam
 from .result import WRENCH_NAMES, normal_matrix_inverse, wrench_scales
 from .sensors import MeasurementModel
 

@@ -28,8 +28,8 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from ..chain import PRBModel, chain_functions
-from ..status import Status
+from ..core.status import Status
+from ..planar.chain import PRBModel, chain_functions
 from .observations import Observations
 from .result import RCOND, UNOBSERVABLE_STD, WrenchEstimate, misfit_note, unobservable_note
 

@@ -25,9 +25,9 @@ import weakref
 
 import numpy as np
 
-from ..continuum import solve_beam
-from ..elastica.collocation import discretise
-from ..status import Status
+from ..core.status import Status
+from ..planar.collocation import discretise
+from ..planar.solve import solve_beam
 from .observations import Observations
 from .result import (
     UNOBSERVABLE_STD,

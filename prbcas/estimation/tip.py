@@ -14,8 +14,8 @@ import dataclasses
 import casadi as ca
 import numpy as np
 
-from ..chain import PRBModel, chain_functions
-from ..status import Status
+from ..core.status import Status
+from ..planar.chain import PRBModel, chain_functions
 from .observations import as_array
 from .result import UNOBSERVABLE_STD, WrenchEstimate, normal_matrix_inverse, unobservable_note
 from .shape import ContinuumEstimator, check_guess

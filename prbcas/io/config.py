@@ -27,8 +27,8 @@ The file is read with the standard library's :mod:`tomllib`. Validation is stric
 or keys, wrong types, counts below 1, non-finite numbers and expressions outside the whitelist of
 :class:`prbcas.expressions.SafeExpression` (never Python's ``eval``) are all rejected with a
 :class:`ConfigError` whose one-line message names the file, the key, the bad value and what is
-allowed; so are files over 1 MiB or nesting deeper than :data:`prbcas.limits.MAX_NESTING`, DoFs
-above :data:`prbcas.limits.MAX_DOF`, and a curvature the mesh cannot resolve
+allowed; so are files over 1 MiB or nesting deeper than :data:`prbcas.core.limits.MAX_NESTING`, DoFs
+above :data:`prbcas.core.limits.MAX_DOF`, and a curvature the mesh cannot resolve
 (:meth:`prbcas.Mesh.check_member`). A load component left out of ``[loads]`` is 0. The start and
 stop of a range may be a number or a constant expression string such as ``"2*pi"`` (the same whitelist, without ``s``).
 """
@@ -41,12 +41,12 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..elastica import Beam, Mesh
-from ..fit.decoupled import LINKS
-from ..fit.joints import check_lengths
-from ..limits import MAX_DOF, MAX_NESTING, nesting_depth
-from ..loads import LoadSet
-from ..profiles.expressions import ExpressionError, SafeExpression
+from ..core.limits import MAX_DOF, MAX_NESTING, nesting_depth
+from ..core.profiles.expressions import ExpressionError, SafeExpression
+from ..planar import Beam, Mesh
+from ..planar.fit.decoupled import LINKS
+from ..planar.fit.joints import check_lengths
+from ..planar.loads import LoadSet
 
 #: Allowed keys of each section (``None``: the section is optional).
 SECTIONS = {

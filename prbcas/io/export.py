@@ -1,7 +1,7 @@
 """Export of a fitted PRB model: CasADi ``.casadi`` files, generated C with a header, and JSON.
 
 A PRB model earns its keep inside a controller or a force estimator running at kHz rates. This module
-freezes a :class:`~prbcas.chain.model.PRBModel` into four CasADi Functions of the joint angles alone, with
+freezes a :class:`~prbcas.planar.chain.model.PRBModel` into four CasADi Functions of the joint angles alone, with
 the model's numbers (l, k, φ0, φ_{n+1}, l0) embedded as constants:
 
 ``prb_fk``                    φ[n] → p̂ = [x̂_n, ŷ_n, θ̂_{n+1}] [3]                       (Eq. 5-6)
@@ -9,7 +9,7 @@ the model's numbers (l, k, φ0, φ_{n+1}, l0) embedded as constants:
 ``prb_equilibrium_residual``  φ[n], w[3] → K(φ − φ0) − J(φ)ᵀw [n]                      (Eq. 7, 9)
 ``prb_cartesian_stiffness``   φ[n] → K_c = (J K⁻¹ Jᵀ)⁻¹ [3×3], all NaN where singular  (n >= 3)
 
-Each is built from :func:`prbcas.chain.symbolic.chain_functions` by calling the symbolic chain with ``par`` fixed
+Each is built from :func:`prbcas.planar.chain.symbolic.chain_functions` by calling the symbolic chain with ``par`` fixed
 to :attr:`PRBModel.parameters` (never by hand-differentiating), and written both as a serialised
 ``.casadi`` file (``casadi.Function.load`` reads it back, also from C++ or MATLAB) and as C code in one
 ``prb_model.c`` with its ``prb_model.h`` (``casadi.CodeGenerator``, CasADi's calling convention
@@ -21,8 +21,8 @@ timestamps) so that repeated fits give byte-identical files. Every file is writt
 export is all files or none (:mod:`prbcas.io.files`): the files are written into a staging folder,
 each ``.casadi`` file is loaded back with ``casadi.Function.load`` and evaluated, the C code checked to
 be complete, and only then are they swapped in; a failed or interrupted export leaves the previous
-files untouched. Model files larger than :data:`prbcas.limits.MAX_MODEL_FILE_BYTES`, nested deeper
-than :data:`prbcas.limits.MAX_NESTING` or with more than :data:`prbcas.limits.MAX_DOF` joints are
+files untouched. Model files larger than :data:`prbcas.core.limits.MAX_MODEL_FILE_BYTES`, nested deeper
+than :data:`prbcas.core.limits.MAX_NESTING` or with more than :data:`prbcas.core.limits.MAX_DOF` joints are
 refused.
 """
 
@@ -39,10 +39,10 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from ..chain import PRBModel, chain_functions
-from ..chain.observability import SINGULAR_RCOND, rcond_symbolic
-from ..fit.joints import check_model_links
-from ..limits import MAX_DOF, MAX_MODEL_FILE_BYTES, MAX_NESTING, nesting_depth
+from ..core.limits import MAX_DOF, MAX_MODEL_FILE_BYTES, MAX_NESTING, nesting_depth
+from ..planar.chain import PRBModel, chain_functions
+from ..planar.chain.observability import SINGULAR_RCOND, rcond_symbolic
+from ..planar.fit.joints import check_model_links
 from .files import atomic_write_bytes, atomic_write_text, check_output_dir, commit_files
 
 __all__ = ["FUNCTION_NAMES", "C_NAME", "atomic_write_bytes", "atomic_write_text", "check_writable_dir", "dumps",
@@ -126,10 +126,10 @@ def read_model(path) -> PRBModel:
     ------
     ValueError
         Naming the file, if it cannot be read, is larger than
-        :data:`~prbcas.limits.MAX_MODEL_FILE_BYTES`, is not JSON, nests deeper than
-        :data:`~prbcas.limits.MAX_NESTING`, or does not describe a PRB model
+        :data:`~prbcas.core.limits.MAX_MODEL_FILE_BYTES`, is not JSON, nests deeper than
+        :data:`~prbcas.core.limits.MAX_NESTING`, or does not describe a PRB model
         (:meth:`PRBModel.from_dict`: unknown keys, wrong types, more than
-        :data:`~prbcas.limits.MAX_DOF` joints, stiffness out of range).
+        :data:`~prbcas.core.limits.MAX_DOF` joints, stiffness out of range).
     """
     path = Path(path)
     try:
@@ -177,7 +177,7 @@ def exported_functions(model: PRBModel) -> dict:
     ``prb_cartesian_stiffness`` is (J K⁻¹ Jᵀ)⁻¹, the stiffness of the springs seen at the tip
     (:meth:`PRBModel.cartesian_stiffness` with ``wrench=None``); the load stiffness of a wrench
     holding the chain at φ is not included. Where that inverse does not exist (a straight chain has
-    no axial compliance; the rank test of :mod:`prbcas.chain.observability`, where
+    no axial compliance; the rank test of :mod:`prbcas.planar.chain.observability`, where
     :meth:`PRBModel.cartesian_stiffness` raises) all 9 entries are NaN: that is the documented
     flag (in C, ``isnan(K_c[0])``); it is never partly NaN or infinite otherwise.
     """
@@ -185,7 +185,7 @@ def exported_functions(model: PRBModel) -> dict:
         raise ValueError(f"model must be a PRBModel, got {type(model).__name__}")
     if model.dof > MAX_DOF:
         raise ValueError(f"a {model.dof}-DoF model is too large to export; at most {MAX_DOF} joints "
-                         "(prbcas.limits.MAX_DOF)")
+                         "(prbcas.core.limits.MAX_DOF)")
     PRBModel.check_stiffness_range(model.stiffness)
     n = model.dof
     fns = chain_functions(n)
@@ -207,7 +207,7 @@ def exported_functions(model: PRBModel) -> dict:
         compliance = ca.mtimes([J, k_inv, J.T])
         # At a singular configuration (a straight chain: no axial compliance) the inverse does not
         # exist: return NaN in all 9 entries, never a partial inf/NaN or round-off garbage (the rank
-        # test of prbcas.chain.observability, the one PRBModel.cartesian_stiffness raises on).
+        # test of prbcas.planar.chain.observability, the one PRBModel.cartesian_stiffness raises on).
         regular = rcond_symbolic(J, model.total_length) >= SINGULAR_RCOND
         K_c = ca.if_else(regular, ca.inv(compliance), ca.DM.nan(3, 3))
         out["prb_cartesian_stiffness"] = ca.Function(
@@ -298,7 +298,7 @@ def export_model(model: PRBModel, out_dir, extra_files: dict | None = None) -> d
     Parameters
     ----------
     model : PRBModel
-        At most :data:`prbcas.limits.MAX_DOF` joints, stiffness within
+        At most :data:`prbcas.core.limits.MAX_DOF` joints, stiffness within
         :meth:`PRBModel.check_stiffness_range`.
     out_dir : str or Path
         Destination directory (created if needed). Existing files of the same names are replaced;

@@ -44,7 +44,7 @@ from __future__ import annotations
 import math
 import xml.etree.ElementTree as ET
 
-from ..chain import PRBModel
+from ..planar.chain import PRBModel
 from .rigid_chain import REGULARISING_TIME, RigidChain, num, rigid_chain, vec
 
 #: Default time step (s) written into ``<option>``.

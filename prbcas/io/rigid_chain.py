@@ -50,7 +50,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..chain import PRBModel
+from ..planar.chain import PRBModel
 
 #: Default τ_r (s): the regularising inertia of a massless segment is k_i·τ_r² about its joint.
 REGULARISING_TIME = 1e-4

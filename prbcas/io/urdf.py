@@ -42,7 +42,7 @@ import math
 import numbers
 import xml.etree.ElementTree as ET
 
-from ..chain import PRBModel
+from ..planar.chain import PRBModel
 from .rigid_chain import REGULARISING_TIME, RigidChain, num, rigid_chain, vec
 
 #: XML namespace of the ``<prbcas:…>`` elements.

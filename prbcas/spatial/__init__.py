@@ -6,13 +6,13 @@ The sibling of the planar pipeline: :class:`Rod` and :class:`SpatialLoadSet` →
 errors (:func:`evaluate`).
 """
 
-from ..options import RodOptions
+from ..core.options import RodOptions
 from .chain import SpatialEquilibrium, SpatialPRBModel, spatial_chain_functions
 from .fit import fit_prb
 from .loads import SpatialLoadSet, sphere_directions
+from .member import Rod
 from .metrics import evaluate
 from .robots import register as _register_robot_writers
-from .rod import Rod
 from .solve import RodBatchSolution, RodSolution, solve_rod, solve_rods
 
 _register_robot_writers()

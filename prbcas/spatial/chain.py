@@ -31,10 +31,10 @@ stable; for a pure force A is the symmetric Hessian of a potential and this is p
 definiteness, the planar model's test).
 
 Equilibrium (:meth:`SpatialPRBModel.equilibrium`): Newton (CasADi's rootfinder with the settings of
-a :class:`prbcas.options.ChainOptions`, :func:`spatial_chain_newton`) from the guess; a load where it
-fails or ends unstable is redone by the one load continuation of :mod:`prbcas.continuation` from φ0
-with the chain's policy :data:`prbcas.chain.newton.CHAIN_RAMP`. Each outcome is a
-:class:`prbcas.status.Status` member.
+a :class:`prbcas.core.options.ChainOptions`, :func:`spatial_chain_newton`) from the guess; a load where it
+fails or ends unstable is redone by the one load continuation of :mod:`prbcas.core.continuation` from φ0
+with the chain's policy :data:`prbcas.planar.chain.newton.CHAIN_RAMP`. Each outcome is a
+:class:`prbcas.core.status.Status` member.
 """
 
 from __future__ import annotations
@@ -45,10 +45,10 @@ import json
 import casadi as ca
 import numpy as np
 
-from ..chain.newton import CHAIN_RAMP
-from ..continuation import follow
-from ..options import ChainOptions
-from ..status import Status
+from ..core.continuation import follow
+from ..core.options import ChainOptions
+from ..core.status import Status
+from ..planar.chain.newton import CHAIN_RAMP
 from .loads import SpatialLoadSet
 from .rotations import BASE_FRAME, exp_so3, skew, vee
 
@@ -336,7 +336,7 @@ class SpatialPRBModel:
         return SpatialEquilibrium(Q.reshape(N, self.dof, 3), p, R, ok, stable, res, status, messages, single)
 
     def _continuation(self, w, options: ChainOptions):
-        """(φ, steps) reached by ramping λ·w from φ0 (:func:`prbcas.continuation.follow`); φ None if stalled."""
+        """(φ, steps) reached by ramping λ·w from φ0 (:func:`prbcas.core.continuation.follow`); φ None if stalled."""
         newton = spatial_chain_newton(self.dof, options)
 
         def step(guess, q, w_lam):

@@ -30,9 +30,9 @@ import casadi as ca
 import numpy as np
 from numpy.polynomial import legendre as npleg
 
-from ..caching import DerivedCache
-from ..elastica.collocation import Mesh
-from .rod import Rod
+from ..core.caching import DerivedCache
+from ..planar.collocation import Mesh
+from .member import Rod
 from .rotations import BASE_QUATERNION, quat_times_pure, quat_to_matrix
 
 N_STATE = 7  # quaternion (4) and position (3)

@@ -35,12 +35,12 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..elastica.collocation import Mesh
 from ..io.config import MAX_DOF, MAX_LOADS, SOLVERS, ConfigError, ConfigReader
 from ..io.config import REQUIRED_HINTS as PLANAR_HINTS
+from ..planar.collocation import Mesh
 from .fit import check_lengths
 from .loads import COLUMNS, SpatialLoadSet
-from .rod import Rod
+from .member import Rod
 
 SECTIONS = {
     "member": ("kind", "length", "EI", "GJ", "curvature", "name"),

@@ -28,11 +28,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..elastica.collocation import Mesh
-from ..fit.joints import MAX_DOF
+from ..planar.collocation import Mesh
+from ..planar.fit.joints import MAX_DOF
 from .chain import SpatialPRBModel
 from .loads import SpatialLoadSet
-from .rod import Rod
+from .member import Rod
 from .rotations import BASE_FRAME, log_so3, rotation_between
 from .solve import RodBatchSolution, solve_rods
 

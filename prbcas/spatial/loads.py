@@ -12,7 +12,7 @@ import numbers
 
 import numpy as np
 
-from ..loads import MAX_LOADS, LoadSet, value_range, wrench_rows
+from ..planar.loads import MAX_LOADS, LoadSet, value_range, wrench_rows
 
 COLUMNS = ("fx", "fy", "fz", "mx", "my", "mz")
 

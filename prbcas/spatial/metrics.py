@@ -22,10 +22,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..elastica.collocation import Mesh
+from ..planar.collocation import Mesh
 from .chain import SpatialPRBModel
 from .fit import chain_configuration, solution_for
-from .rod import Rod
+from .member import Rod
 from .solve import RodBatchSolution
 
 ERROR_KEYS = ("e_x", "e_y", "e_z", "e_dir", "e_f", "e_m")

@@ -3,14 +3,14 @@
 Both solve the Kirchhoff rod's collocation equations G(z; w) = 0 (:mod:`prbcas.spatial.collocation`:
 p′ = d3, q′ = ½ q ⊗ (0, u), m = R K (u − u0) = M + (p(S) − p) × F) by the Newton / IPOPT /
 continuation policy of :mod:`prbcas.spatial.solvers`, with the options of a
-:class:`prbcas.options.RodOptions`.
+:class:`prbcas.core.options.RodOptions`.
 
 A load set is swept in :func:`continuation_order`, cut into chunks that each start from the unloaded
 solution (so the result does not depend on the executor the chunks run on); within a chunk each
 load starts from the **secant prediction** along the two loads solved before it,
 z1 + γ (z1 − z2) with γ the projection of the wrench step w − w1 on the previous step w1 − w2
 (forces scaled by S to moment units, γ clipped to [0, 2]), as the planar engine of
-:mod:`prbcas.elastica.newton` does; if Newton fails from the prediction it is tried from the
+:mod:`prbcas.planar.newton` does; if Newton fails from the prediction it is tried from the
 previous solution itself before the fallbacks of :func:`prbcas.spatial.solvers.solve_one`.
 """
 
@@ -20,14 +20,14 @@ import time
 
 import numpy as np
 
-from ..elastica.collocation import Mesh
-from ..executors import resolve_executor, worker_lock, worker_object
-from ..options import RodOptions
-from ..status import Status
+from ..core.executors import resolve_executor, worker_lock, worker_object
+from ..core.options import RodOptions
+from ..core.status import Status
+from ..planar.collocation import Mesh
 from .collocation import RodCollocation, discretise_rod
 from .loads import SpatialLoadSet
-from .results import RodBatchSolution, RodSolution
-from .rod import Rod
+from .member import Rod
+from .solution import RodBatchSolution, RodSolution
 from .solvers import check_solver, check_wrench, solve_one, solvers_for, unloaded_outcome
 
 
@@ -35,7 +35,7 @@ def _check_options(options) -> RodOptions:
     if options is None:
         return RodOptions()
     if not isinstance(options, RodOptions):
-        raise ValueError(f"options must be a prbcas.options.RodOptions, got {type(options).__name__}")
+        raise ValueError(f"options must be a prbcas.core.options.RodOptions, got {type(options).__name__}")
     return options
 
 
@@ -61,7 +61,7 @@ def solve_rod(rod: Rod, wrench, mesh: Mesh | None = None, solver: str = "ipopt",
     Returns
     -------
     RodSolution
-        ``status`` a :class:`prbcas.status.Status`, the detail in ``message``.
+        ``status`` a :class:`prbcas.core.status.Status`, the detail in ``message``.
     """
     if not isinstance(rod, Rod):
         raise ValueError(f"rod must be a prbcas.spatial.Rod, got {type(rod).__name__}")
@@ -82,7 +82,7 @@ def continuation_order(wrenches: np.ndarray) -> np.ndarray:
     """Greedy nearest-neighbour path through the loads, starting from the smallest (O(N²) time).
 
     Components are normalised by their largest magnitude, so forces and moments weigh alike. Not
-    :func:`prbcas.sweep.continuation_order`: that one sweeps three columns (fx, fy, m) binned into
+    :func:`prbcas.planar.sweep.continuation_order`: that one sweeps three columns (fx, fy, m) binned into
     a serpentine over a grid, while a spatial set has six and is typically scattered over a sphere
     of force directions, where a grid serpentine makes long jumps; the greedy path visits near
     neighbours on any set.
@@ -148,7 +148,7 @@ def solve_chunk(col: RodCollocation, W: np.ndarray, solver: str, options: RodOpt
 
 def solve_chunk_task(task: tuple):
     """Worker entry point: ``task = (rod, mesh, W, solver, options)``; the rod's Functions are built
-    once per process (:func:`prbcas.executors.worker_object`)."""
+    once per process (:func:`prbcas.core.executors.worker_object`)."""
     rod, mesh, W, solver, options = task
     with worker_lock():
         col = discretise_rod(worker_object(rod), mesh)
@@ -172,7 +172,7 @@ def solve_rods(rod: Rod, loads, mesh: Mesh | None = None, solver: str = "newton"
     mesh : Mesh, optional
     solver : {"newton", "ipopt"}
     executor : None, "serial", "processes", "dask" or an executor, optional
-        Where the chunks run (:func:`prbcas.executors.resolve_executor`); threads are refused.
+        Where the chunks run (:func:`prbcas.core.executors.resolve_executor`); threads are refused.
     chunk_size : int, optional
         Loads per chunk (default ``options.chunk_size``).
     options : RodOptions, optional

@@ -9,12 +9,12 @@ Both solvers work on the same discrete equations G(z; w) = 0 of :mod:`prbcas.spa
   solver and the fallback. A dead moment in 3D has no potential, so unlike the planar model there
   is no energy to minimise; the branch is fixed by starting from the unloaded shape and, if no
   solver reaches the load from its guess, by the one load continuation λ·w of
-  :mod:`prbcas.continuation` (policy :data:`ROD_RAMP`).
+  :mod:`prbcas.core.continuation` (policy :data:`ROD_RAMP`).
 
 Every solution is accepted by one test, whatever the solver said (:meth:`RodSolvers.accepted`):
 finite, and ‖G(z; w)‖∞ <= ``options.residual_tol`` (rows dimensionless, O(h·|u|)). An accepted
 solution is then checked a posteriori: the mesh must resolve it (:meth:`RodSolvers.resolution`),
-else it fails as :attr:`Status.MESH_TOO_COARSE`. Outcomes are :class:`prbcas.status.Status` members
+else it fails as :attr:`Status.MESH_TOO_COARSE`. Outcomes are :class:`prbcas.core.status.Status` members
 with the detail in a message. No stability check is made: with a non-conservative load there is no
 energy Hessian, and the physically relevant equilibrium is the one continued from the unloaded state.
 """
@@ -24,10 +24,10 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from ..continuation import Ramp, follow
-from ..elastica.solvers import Outcome  # one load's result, the same for the planar and the spatial solvers
-from ..options import RodOptions
-from ..status import Status
+from ..core.continuation import Ramp, follow
+from ..core.options import RodOptions
+from ..core.status import Status
+from ..planar.solvers import Outcome  # one load's result, the same for the planar and the spatial solvers
 from .collocation import RodCollocation
 from .newton import BlockNewton
 

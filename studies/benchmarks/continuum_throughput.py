@@ -3,7 +3,7 @@
 Measured side by side in one run, all on the loads of Table IV/V (f ∈ [0, 7.5] mN, ψ ∈ [0, 2π],
 m ∈ [0, 200] mN·mm; 11 × 31 × 20):
 
-* **prbcas batch** (``solve_beams``, default mesh 16 × 5): the Newton engine of :mod:`prbcas.elastica.newton`
+* **prbcas batch** (``solve_beams``, default mesh 16 × 5): the Newton engine of :mod:`prbcas.planar.newton`
   in CasADi's virtual machine (``compiled=False``) and as compiled C (``compiled=True``; the
   one-off compile time is reported apart), over all 6820 loads, best of ``--repeats``;
 * **per-load rootfinder loop**: what ``solve_beams`` did before the batch engine: a Python loop
@@ -42,9 +42,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _bench  # noqa: E402
 
 import prbcas  # noqa: E402
-from prbcas.elastica.collocation import Mesh, discretise  # noqa: E402
-from prbcas.elastica.solvers import solvers_for  # noqa: E402
-from prbcas.sweep import continuation_order  # noqa: E402
+from prbcas.planar.collocation import Mesh, discretise  # noqa: E402
+from prbcas.planar.solvers import solvers_for  # noqa: E402
+from prbcas.planar.sweep import continuation_order  # noqa: E402
 
 TIP_TARGET = 1e-8  # tip position accuracy required of both contestants, relative to S
 

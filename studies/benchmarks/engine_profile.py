@@ -1,6 +1,6 @@
 """Where the compiled Newton engine's work per load goes: operations counted, not seconds.
 
-The engine's compiled graph (:mod:`prbcas.elastica.newton`) is built from a few scalar (SX)
+The engine's compiled graph (:mod:`prbcas.planar.newton`) is built from a few scalar (SX)
 Functions: the gradient with the load coefficients at an iterate, the assembly and envelope LDLᵀ
 factorisation of ∇²Π_h, a solve with the factors, and the final residual with the a-posteriori
 checks. Their operation counts are exact (CasADi's ``n_instructions``, trigonometric calls counted
@@ -23,7 +23,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _bench  # noqa: E402
 
 import prbcas  # noqa: E402
-from prbcas.elastica.collocation import Mesh, discretise  # noqa: E402
+from prbcas.planar.collocation import Mesh, discretise  # noqa: E402
 
 TRIG = {ca.OP_SIN, ca.OP_COS, ca.OP_TAN, ca.OP_ATAN2}
 
@@ -52,7 +52,7 @@ def main(argv=None):
         sol = prbcas.solve_beams(beam, sub, mesh=mesh, compiled=False)
         assert sol.success.all()
         steps = float(sol.iterations.mean())
-        eng = prbcas.elastica.solvers.solvers_for(discretise(beam, mesh)).engine
+        eng = prbcas.planar.solvers.solvers_for(discretise(beam, mesh)).engine
         parts = {PARTS[key]: f for key, f in eng.components(ca.SX).items() if key in PARTS}
         # per load: the guess's gradient and coefficients, then per Newton step one factorisation,
         # one solve and the full step's gradient and coefficients; one chord polish (a solve);

@@ -90,7 +90,7 @@ def worker_chain(out: Path, repeats: int):
 
 def worker_mesh(out: Path, K: int):
     import prbcas
-    from prbcas.elastica.collocation import Mesh
+    from prbcas.planar.collocation import Mesh
 
     beam = prbcas.Beam.ctr_inner_tube()
     t0 = time.perf_counter()
@@ -104,7 +104,7 @@ def worker_continuum(out: Path, repeats: int, with_bvp: bool):
     from continuum_throughput import run_solve_bvp
 
     import prbcas
-    from prbcas.sweep import continuation_order
+    from prbcas.planar.sweep import continuation_order
 
     os.environ["PRBCAS_CACHE_DIR"] = tempfile.mkdtemp(prefix="prbcas_round_two_")  # compile measured apart
     beam = prbcas.Beam.ctr_inner_tube()

@@ -36,8 +36,8 @@ import _bench  # noqa: E402
 from continuum_throughput import run_solve_bvp  # noqa: E402
 
 import prbcas  # noqa: E402
-from prbcas.elastica.collocation import Mesh  # noqa: E402
-from prbcas.sweep import continuation_order  # noqa: E402
+from prbcas.planar.collocation import Mesh  # noqa: E402
+from prbcas.planar.sweep import continuation_order  # noqa: E402
 
 
 def main(argv=None):

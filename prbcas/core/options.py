@@ -1,0 +1,222 @@
+"""Solver options as explicit, immutable objects.
+
+Every tuning knob of the continuum solvers (planar: :class:`ContinuumOptions`; spatial:
+:class:`RodOptions`) is a field here, passed in (``solve_beams(..., options=ContinuumOptions(...))``)
+and part of the key under which built CasADi Functions are cached, so changing a value always
+takes effect: there is no module global that a cached engine has already baked in.
+"""
+
+from __future__ import annotations
+
+import numbers
+from dataclasses import dataclass, field
+
+
+def _check(name: str, value, kind: str, low=None, high=None):
+    if kind == "bool":
+        if not isinstance(value, bool):
+            raise ValueError(f"{name} must be True or False, got {value!r}")
+        return
+    is_int = isinstance(value, numbers.Integral) and not isinstance(value, bool)
+    is_real = isinstance(value, numbers.Real) and not isinstance(value, bool)
+    if (kind == "int" and not is_int) or (kind == "real" and not is_real):
+        raise ValueError(f"{name} must be {'an integer' if kind == 'int' else 'a number'}, got {value!r}")
+    if (low is not None and not value >= low) or (high is not None and not value <= high):
+        raise ValueError(f"{name} must lie in [{low}, {high}], got {value!r}")
+
+
+@dataclass(frozen=True)
+class NewtonOptions:
+    """The batch Newton engine on ∇Π_h = 0 (:mod:`prbcas.planar.newton`).
+
+    Attributes
+    ----------
+    abstol : float
+        Stop when ‖∇Π_h‖∞ <= abstol · scale(w), with the problem's one residual scale
+        (:meth:`prbcas.planar.collocation.Collocation.residual_scale`).
+    abstol_step : float
+        Stop on a vanishing step ‖Δz‖∞ (rad).
+    max_iter : int
+        Newton iterations per load (at least 9: the engine runs them in stages of 3, 5 and the rest).
+    predict : bool
+        Secant predictor along the load sweep (False: each load starts from the previous solution).
+    block : int
+        Loads per block of the sweep (a power of two).
+    compile_from_loads : int
+        With ``compiled=None`` (auto), compile the engine to C from this many loads of one beam.
+    """
+
+    abstol: float = 1e-12
+    abstol_step: float = 1e-15
+    max_iter: int = 40
+    predict: bool = True
+    block: int = 256
+    compile_from_loads: int = 50000
+
+    def __post_init__(self):
+        _check("abstol", self.abstol, "real", 0.0, 1e-3)
+        _check("abstol_step", self.abstol_step, "real", 0.0, 1e-3)
+        _check("max_iter", self.max_iter, "int", 9, 10000)
+        _check("predict", self.predict, "bool")
+        _check("block", self.block, "int", 1, 4096)
+        if self.block & (self.block - 1):
+            raise ValueError(f"block must be a power of two, got {self.block!r}")
+        _check("compile_from_loads", self.compile_from_loads, "int", 0)
+
+
+@dataclass(frozen=True)
+class IpoptOptions:
+    """IPOPT minimising the discrete energy Π_h (the canonical solver and the fallback)."""
+
+    tol: float = 1e-13
+    acceptable_tol: float = 1e-10
+    max_iter: int = 300
+
+    def __post_init__(self):
+        _check("tol", self.tol, "real", 0.0, 1.0)
+        _check("acceptable_tol", self.acceptable_tol, "real", 0.0, 1.0)
+        _check("max_iter", self.max_iter, "int", 1, 100000)
+
+    def nlpsol_options(self) -> dict:
+        """Options for ``casadi.nlpsol(..., "ipopt", ...)``: quiet, with these tolerances."""
+        return {"error_on_fail": False, "print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
+                "ipopt.tol": self.tol, "ipopt.acceptable_tol": self.acceptable_tol,
+                "ipopt.max_iter": self.max_iter}
+
+
+@dataclass(frozen=True)
+class ContinuumOptions:
+    """Everything that decides how a continuum solve runs and what it accepts.
+
+    Attributes
+    ----------
+    newton, ipopt : NewtonOptions, IpoptOptions
+    residual_tol : float
+        A solution is accepted when ‖∇Π_h‖∞ / scale(w) <= residual_tol (the one acceptance test).
+    resolution_tol : float
+        A converged load whose tip moves by more than resolution_tol·S between the d-point and a
+        (d+3)-point Gauss rule on the same θ polynomial is not resolved by the mesh (failed as
+        MESH_TOO_COARSE). A guard against meaningless results, not an accuracy target.
+    chunk_size : int
+        Loads per chunk of the continuation order in :func:`prbcas.solve_beams`; chunks are
+        independent, so the result does not depend on the executor.
+    """
+
+    newton: NewtonOptions = field(default_factory=NewtonOptions)
+    ipopt: IpoptOptions = field(default_factory=IpoptOptions)
+    residual_tol: float = 1e-9
+    resolution_tol: float = 1e-3
+    chunk_size: int = 1024
+
+    def __post_init__(self):
+        if not isinstance(self.newton, NewtonOptions):
+            raise ValueError(f"newton must be a NewtonOptions, got {type(self.newton).__name__}")
+        if not isinstance(self.ipopt, IpoptOptions):
+            raise ValueError(f"ipopt must be an IpoptOptions, got {type(self.ipopt).__name__}")
+        _check("residual_tol", self.residual_tol, "real", 0.0, 1.0)
+        _check("resolution_tol", self.resolution_tol, "real", 0.0, 1.0)
+        _check("chunk_size", self.chunk_size, "int", 1)
+
+
+@dataclass(frozen=True)
+class ChainOptions:
+    """Newton on the chain equilibrium K(φ − φ0) = J(φ)ᵀw (:mod:`prbcas.planar.chain.newton`).
+
+    Attributes
+    ----------
+    abstol : float
+        Newton stops when the relative residual (below) reaches it (or when it is within
+        ``residual_tol`` and a full step no longer halves the residual: the round-off floor).
+    abstol_step : float
+        Newton stops on a vanishing step (rad).
+    max_iter : int
+        Newton iterations per solve (and per continuation step).
+    residual_tol : float
+        Accepted when ‖K(φ−φ0) − Jᵀw‖∞ <= residual_tol·(max k·(1 + ‖φ−φ0‖∞) + ‖Jᵀw‖∞).
+    """
+
+    abstol: float = 1e-14
+    abstol_step: float = 1e-15
+    max_iter: int = 50
+    residual_tol: float = 1e-10
+
+    def __post_init__(self):
+        _check("abstol", self.abstol, "real", 0.0, 1e-3)
+        _check("abstol_step", self.abstol_step, "real", 0.0, 1e-3)
+        _check("max_iter", self.max_iter, "int", 1, 10000)
+        _check("residual_tol", self.residual_tol, "real", 0.0, 1.0)
+
+
+@dataclass(frozen=True)
+class RodOptions:
+    """How a spatial rod solve runs and what it accepts (:mod:`prbcas.spatial.solvers`).
+
+    Part of the key under which a rod's solvers and its unloaded solution are cached on its
+    collocation, so every field takes effect whenever it is changed.
+
+    Attributes
+    ----------
+    residual_tol : float
+        A solution is accepted when ‖G(z; w)‖∞ <= residual_tol (the scaled collocation equations,
+        rows O(h·|u|), dimensionless), whatever the solver said.
+    resolution_tol : float
+        A converged load whose tip moves by more than resolution_tol·S between the collocation and a
+        (d+3)-point Gauss rule on the same quaternion polynomials is not resolved by the mesh
+        (failed as MESH_TOO_COARSE): a guard against meaningless results, not an accuracy target.
+    newton_abstol, newton_abstol_step, newton_max_iter
+        Newton on G(z; w) = 0: stop on ‖G‖∞, on a vanishing step, iteration budget.
+    newton_engine : {"block", "casadi"}
+        ``"block"``: the block elimination along the rod of :mod:`prbcas.spatial.newton`, keeping the
+        last factorisation along a sweep (chord steps, refreshed when a step does not contract);
+        ``"casadi"``: CasADi's 'newton' rootfinder (sparse LU of the full Jacobian every iteration).
+        Both stop on the same rules; the converged answers agree to round-off.
+    chord_rate : float
+        Block engine: a step with the kept factorisation must reduce ‖G‖∞ at least by this factor,
+        else the Jacobian is refreshed. Of 0.03, 0.1, 0.3 and 0.5 on the CTR spherical sweep of
+        ``studies/benchmarks/spatial_throughput.py``, 0.3 and 0.5 were fastest (equal within the
+        timing noise, 0.03 about twice as slow); 0.3 keeps the chord steps' contraction faster.
+    predict : bool
+        Secant predictor along a load sweep (False: each load starts from the previous solution).
+    ipopt : IpoptOptions
+        IPOPT on the feasibility NLP min 0 s.t. G(z; w) = 0.
+    ipopt_constr_viol_tol : float
+        IPOPT's constraint-violation tolerance (the equations are all constraints here).
+    chunk_size : int
+        Loads per chunk of the continuation order in :func:`prbcas.spatial.solve_rods`.
+    """
+
+    residual_tol: float = 1e-10
+    resolution_tol: float = 1e-3
+    newton_abstol: float = 1e-13
+    newton_abstol_step: float = 1e-15
+    newton_max_iter: int = 25
+    newton_engine: str = "block"
+    chord_rate: float = 0.3
+    predict: bool = True
+    ipopt: IpoptOptions = field(default_factory=lambda: IpoptOptions(tol=1e-12, acceptable_tol=1e-6, max_iter=200))
+    ipopt_constr_viol_tol: float = 1e-13
+    chunk_size: int = 1024
+
+    def __post_init__(self):
+        if not isinstance(self.ipopt, IpoptOptions):
+            raise ValueError(f"ipopt must be an IpoptOptions, got {type(self.ipopt).__name__}")
+        _check("residual_tol", self.residual_tol, "real", 0.0, 1.0)
+        _check("resolution_tol", self.resolution_tol, "real", 0.0, 1.0)
+        _check("newton_abstol", self.newton_abstol, "real", 0.0, 1e-3)
+        _check("newton_abstol_step", self.newton_abstol_step, "real", 0.0, 1e-3)
+        _check("newton_max_iter", self.newton_max_iter, "int", 1, 10000)
+        if self.newton_engine not in ("block", "casadi"):
+            raise ValueError(f"newton_engine must be 'block' or 'casadi', got {self.newton_engine!r}")
+        _check("chord_rate", self.chord_rate, "real", 1e-6, 0.9)
+        _check("predict", self.predict, "bool")
+        _check("ipopt_constr_viol_tol", self.ipopt_constr_viol_tol, "real", 0.0, 1.0)
+        _check("chunk_size", self.chunk_size, "int", 1)
+
+    def rootfinder_options(self) -> dict:
+        """Options for ``casadi.rootfinder(..., "newton", ...)``."""
+        return {"error_on_fail": False, "abstol": self.newton_abstol, "abstolStep": self.newton_abstol_step,
+                "max_iter": self.newton_max_iter}
+
+    def nlpsol_options(self) -> dict:
+        """Options for ``casadi.nlpsol(..., "ipopt", ...)`` on the feasibility NLP."""
+        return {**self.ipopt.nlpsol_options(), "ipopt.constr_viol_tol": self.ipopt_constr_viol_tol}

@@ -1,0 +1,188 @@
+"""The flexible member: length, flexural rigidity EI(s) and unloaded curvature κ0(s).
+
+Units throughout prbcas are mm, N and N·mm: EI in N·mm², κ0 = 1/r in 1/mm (paper Section II, where
+r(s) is the radius of curvature of Eq. 2).
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+
+import numpy as np
+
+from ..core.caching import DerivedCache
+from ..core.profiles.expressions import SafeExpression
+from ..core.profiles.profile import POSITIVE_RANGE, Profile, as_profile, check_profile, evaluate_profile
+
+#: Range accepted for EI (N·mm²): :data:`prbcas.core.profiles.profile.POSITIVE_RANGE`.
+EI_RANGE = POSITIVE_RANGE
+
+
+class Beam(DerivedCache):
+    """A planar flexible member clamped at s = 0 and loaded at its tip s = S.
+
+    Parameters
+    ----------
+    length : float
+        Arc length S of the member (mm), positive and finite.
+    EI : float, callable or str
+        Flexural rigidity EI(s) (N·mm²) of Eq. (2)-(3): a positive number, a function of arc
+        length s, or an expression string in ``s`` such as ``"17.185*(1 - s/100)"``. Must be finite
+        and strictly positive on [0, S].
+    curvature : float, callable or str, optional
+        Unloaded curvature κ0(s) = 1/r(s) (1/mm) of Eq. (2); 0 (the default) for a straight member.
+    name : str, optional
+        A label used in reports.
+
+    Notes
+    -----
+    Callables are evaluated on NumPy arrays of arc length when they accept them, otherwise one float at
+    a time. The member's properties enter the discretisation only through their values at the
+    quadrature points, so any function of s works.
+    """
+
+    def __init__(self, length: float, EI: Profile, curvature: Profile = 0.0, name: str = ""):
+        if isinstance(length, bool) or not isinstance(length, numbers.Real):
+            raise ValueError(f"length must be a positive number (mm), got {length!r}")
+        length = float(length)
+        if not math.isfinite(length) or length <= 0.0:
+            raise ValueError(f"length must be a positive finite number (mm), got {length!r}")
+        self._length = length
+        self._EI, self._EI_text = as_profile(EI, "EI")
+        self._kappa, self._kappa_text = as_profile(curvature, "curvature")
+        self.name = str(name)
+        self._check()
+
+    # -- validation ------------------------------------------------------------------------------
+    def _check(self) -> None:
+        """EI and κ0 finite on [0, S], EI > 0 on [0, S] (:func:`prbcas.core.profiles.profile.check_profile`)."""
+        check_profile(self._EI, "EI", self._length, positive=True)
+        check_profile(self._kappa, "curvature", self._length, positive=False)
+
+    # -- properties ------------------------------------------------------------------------------
+    @property
+    def length(self) -> float:
+        """Arc length S (mm)."""
+        return self._length
+
+    @property
+    def is_straight(self) -> bool:
+        """True when κ0 is identically zero (given as the number 0)."""
+        return isinstance(self._kappa, float) and self._kappa == 0.0
+
+    @property
+    def is_uniform(self) -> bool:
+        """True when EI is a constant number."""
+        return isinstance(self._EI, float)
+
+    def EI(self, s) -> np.ndarray:
+        """Flexural rigidity EI(s) (N·mm²) at arc lengths ``s`` (mm)."""
+        s = np.asarray(s, dtype=float)
+        return evaluate_profile(self._EI, s.ravel()).reshape(s.shape)
+
+    def curvature(self, s) -> np.ndarray:
+        """Unloaded curvature κ0(s) = 1/r(s) (1/mm) at arc lengths ``s`` (mm)."""
+        s = np.asarray(s, dtype=float)
+        return evaluate_profile(self._kappa, s.ravel()).reshape(s.shape)
+
+    def to_dict(self) -> dict:
+        """Plain-data description (numbers or expression strings), when the profiles allow one.
+
+        Raises
+        ------
+        ValueError
+            If EI or the curvature is a Python callable, which has no plain-data form.
+        """
+        out = {"length": self._length, "name": self.name}
+        for key, fn, text in (("EI", self._EI, self._EI_text), ("curvature", self._kappa, self._kappa_text)):
+            if isinstance(fn, float):
+                out[key] = fn
+            elif isinstance(fn, SafeExpression):
+                out[key] = text
+            else:
+                raise ValueError(
+                    f"{key} is a Python callable; give it as a number or an expression string in s to "
+                    "serialise the beam"
+                )
+        return out
+
+    #: Keys of :meth:`to_dict` / :meth:`from_dict`.
+    DICT_KEYS = ("length", "EI", "curvature", "name")
+
+    @classmethod
+    def from_dict(cls, data: dict) -> Beam:
+        """Inverse of :meth:`to_dict`.
+
+        Raises
+        ------
+        ValueError
+            If ``data`` is not a mapping, lacks ``length`` or ``EI``, has keys other than
+            :attr:`DICT_KEYS`, or holds invalid values.
+        """
+        if not isinstance(data, dict):
+            raise ValueError(
+                f"a beam must be a mapping with keys {', '.join(cls.DICT_KEYS)}, got {type(data).__name__}"
+            )
+        unknown = sorted(str(k) for k in data if k not in cls.DICT_KEYS)
+        if unknown:
+            raise ValueError(f"unknown beam key(s) {', '.join(unknown)}; allowed are {', '.join(cls.DICT_KEYS)}")
+        missing = [k for k in ("length", "EI") if k not in data]
+        if missing:
+            raise ValueError(f"beam data lacks {' and '.join(missing)} (required)")
+        name = data.get("name", "")
+        if not isinstance(name, str):
+            raise ValueError(f"beam name must be a string, got {name!r}")
+        return cls(data["length"], data["EI"], data.get("curvature", 0.0), name=name)
+
+
+
+    def __repr__(self) -> str:
+        label = f"{self.name!r}, " if self.name else ""
+        return f"Beam({label}length={self._length:g}, EI={self._EI_text}, curvature={self._kappa_text})"
+
+    # -- presets for the paper's members ---------------------------------------------------------
+    @classmethod
+    def catheter(cls) -> Beam:
+        """Straight catheter of Section V-A: E = 350 MPa, I = 4.91e-2 mm⁴, S = 50 mm."""
+        return cls(50.0, CATHETER_E * CATHETER_I, 0.0, name="catheter (V-A)")
+
+    @classmethod
+    def ctr_inner_tube(cls) -> Beam:
+        """CTR inner tube of Table III: nitinol E = 71 GPa, d = 0.203/0.406 mm, r = 27 mm, S = 27 mm."""
+        return cls(27.0, NITINOL_E * tube_second_moment(0.203, 0.406), 1.0 / 27.0, name="CTR inner tube (V-B)")
+
+    @classmethod
+    def variable_curvature_tube(cls) -> Beam:
+        """Section V-C: the CTR inner tube with radius of curvature r(s) linear, 27 mm at s = 0 to 9 mm at s = S."""
+        S = 27.0
+        return cls(
+            S,
+            NITINOL_E * tube_second_moment(0.203, 0.406),
+            f"1/(27 - 18*s/{S:g})",
+            name="variable-curvature tube (V-C)",
+        )
+
+    @classmethod
+    def variable_stiffness_catheter(cls) -> Beam:
+        """Section V-D: the V-A catheter with EI(s) = EI·(1 − s/(2S))."""
+        S = 50.0
+        EI = CATHETER_E * CATHETER_I
+        return cls(S, f"{EI!r}*(1 - s/(2*{S:g}))", 0.0, name="variable-stiffness catheter (V-D)")
+
+
+#: Young's modulus of the V-A catheter (N/mm² = MPa).
+CATHETER_E = 350.0
+#: Second moment of area of the V-A catheter (mm⁴).
+CATHETER_I = 4.91e-2
+#: Young's modulus of nitinol used in V-B (N/mm²).
+NITINOL_E = 71e3
+
+
+def tube_second_moment(inner_diameter: float, outer_diameter: float) -> float:
+    """Second moment of area I = π (D⁴ − d⁴)/64 of a tube (mm⁴) from its diameters (mm)."""
+    if not 0.0 <= inner_diameter < outer_diameter:
+        raise ValueError(
+            f"need 0 <= inner_diameter < outer_diameter, got {inner_diameter!r} and {outer_diameter!r}"
+        )
+    return math.pi * (outer_diameter**4 - inner_diameter**4) / 64.0

@@ -1,0 +1,210 @@
+"""The normalised errors of Eq. (16) of a PRB model against the continuum model.
+
+Definitions (all in percent, means over the loads that are *used*, see "Left-out loads"):
+
+* e_x = mean |x_t − x̂_n| / S,  e_y = mean |y_t − ŷ_n| / S, where (x̂_n, ŷ_n) is the tip of the
+  chain's *forward equilibrium* under w^q (K(φ − φ0) = J(φ)ᵀw, solved from the continuum IK as the
+  guess), and (x_t, y_t) the continuum tip. The same for every ``wrench_estimate``.
+* e_θ = mean |θ_t − θ̂_{n+1}| / θ_ref. The paper divides by θ_t^0, the no-load tip angle, which is
+  zero for a straight member. prbcas uses θ_ref = |θ_t^0| when it is non-zero and, for a straight
+  member, θ_ref = max_q |θ_t^q|, the largest tip rotation over the load set (``theta_scale`` overrides).
+* e_fx, e_fy, e_m = mean |w − ŵ| / max_q |w| per component (``force_normaliser="max"``, Eq. 16) or
+  / (max_q w − min_q w) (``"range"``).
+
+Normalisers and "not applicable". The normalisers are returned under ``"normalisers"``: S (mm),
+θ_ref (rad), and the force normalisers (N, N, N·mm). A component that never occurs in the loads
+(for instance no moment in the load set, max_q |m| = 0) has no normaliser: its error is ``None``
+("not applicable", printed "—" by the command line), its normaliser ``None``, and its key is listed
+under ``"not_applicable"``; its absolute error (N or N·mm) is still under ``"absolute_errors"``.
+Nothing is ever divided by a made-up 1 N·mm.
+
+Readings of ŵ (``wrench_estimate``)
+-----------------------------------
+The paper writes ŵ = J⁻ᵀKΔφ without saying where J and Δφ are taken. :func:`evaluate` offers
+
+* ``"ik"`` (default): J(φ^q) and Δφ^q = φ^q − φ^0 from the continuum IK at the model's joint arc
+  lengths (Eq. 10): force from the measured *shape*, the quantities Algorithm 2 fits K with;
+  J⁻ᵀ is the inverse for n = 3, the least-squares pseudo-inverse otherwise.
+* ``"tip"``: force from the measured *tip pose* alone, the paper's stated use (indirect force
+  sensing): the chain's minimum-spring-energy configuration reaching the continuum tip pose
+  (x, y, θ), and ŵ its KKT multiplier = J⁺ᵀKΔφ (:mod:`prbcas.planar.chain.tip_ik`, which documents the
+  branch). Needs n >= 3.
+* ``"ik-jacobian"``: J at the continuum IK, Δφ from the chain's equilibrium under w; it measures
+  only the mismatch between the two Jacobians.
+* ``"equilibrium"``: J and Δφ both at the chain's equilibrium; K(φ−φ0) = Jᵀw there, so ŵ = w to
+  solver precision (a consistency check, ~1e-12 %).
+
+Measured on V-B (6820 loads, ``studies/results/v_b_force_error_readings.md``), 3 DoF,
+e_fx / e_fy / e_m in %: paper 0.137 / 0.0168 / 0.595; "ik"/max 24.9 / 14.5 / 3.00; "ik"/range
+12.4 / 7.27 / 3.00; "ik-jacobian"/max 0.0174 / 0.0118 / 0.0008; "equilibrium" ≈ 1e-12. None
+reproduces Table V.
+
+Left-out loads
+--------------
+A load is used for the position errors only if its continuum solve converged and the chain's
+forward equilibrium is a success *and stable* (an unstable stationary point is not what the model
+predicts). The force errors of "ik" use every converged continuum load; those of "tip" leave out
+loads whose tip inverse failed; those of "ik-jacobian"/"equilibrium" follow the forward equilibrium.
+The counts are in the result (``n_failed_continuum``, ``n_failed_equilibrium`` — failed or
+unstable —, ``n_unstable_equilibrium``, ``n_failed_tip``, ``n_used``, ``n_used_force``), and any
+non-zero count raises a :class:`LeftOutLoadsWarning`, so that a biased mean cannot pass unnoticed.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from . import BatchSolution, Beam, Mesh
+from .chain import PRBModel
+from .chain.tip_ik import tip_inverse
+from .fit.joints import inverse_kinematics, model_joint_arc_lengths
+from .solve import solution_for
+
+ERROR_KEYS = ("e_x", "e_y", "e_theta", "e_fx", "e_fy", "e_m")
+WRENCH_ESTIMATES = ("ik", "tip", "ik-jacobian", "equilibrium")
+FORCE_NORMALISERS = ("max", "range")
+
+
+class LeftOutLoadsWarning(UserWarning):
+    """Some loads were left out of the means of :func:`evaluate` (their count is in the result)."""
+
+
+def _pos_or_none(value: float) -> float | None:
+    return float(value) if value > 0 else None
+
+
+def _percent(abs_errors: np.ndarray, normaliser: float | None) -> float | None:
+    if normaliser is None or abs_errors.size == 0:
+        return None
+    return float(100.0 * abs_errors.mean() / normaliser)
+
+
+def evaluate(model: PRBModel, beam: Beam, loads=None, solution: BatchSolution | None = None,
+             mesh: Mesh | None = None, theta_scale: float | None = None, details: bool = False,
+             wrench_estimate: str = "ik", force_normaliser: str = "max") -> dict:
+    """Eq. (16) errors of ``model`` against the continuum model of ``beam`` under ``loads``.
+
+    Parameters
+    ----------
+    model : PRBModel
+    beam : Beam
+    loads : LoadSet, optional
+        Loads to evaluate on (omit when ``solution`` is given).
+    solution : BatchSolution, optional
+        Precomputed continuum solutions (reused, not re-solved).
+    mesh : Mesh, optional
+    theta_scale : float, optional
+        θ_ref of e_θ (rad); see the module notes for the default.
+    details : bool
+        Also return per-load arrays under ``"per_load"``.
+    wrench_estimate : {"ik", "tip", "ik-jacobian", "equilibrium"}
+        Where ŵ = J⁻ᵀKΔφ comes from (module notes): the measured shape (``"ik"``, default), the
+        measured tip pose alone (``"tip"``), or the two consistency readings.
+    force_normaliser : {"max", "range"}
+        Divide the wrench errors by max_q |w| (default, Eq. 16) or by the range max_q w − min_q w.
+
+    Returns
+    -------
+    dict
+        Plain Python numbers: ``e_x, e_y, e_theta, e_fx, e_fy, e_m`` (percent; ``None`` when not
+        applicable or when no load is left to average), ``absolute_errors`` (mm, mm, rad, N, N,
+        N·mm), ``normalisers``, ``not_applicable``, ``n_loads``, ``n_used``, ``n_used_force``,
+        ``n_failed_continuum``, ``n_failed_equilibrium``, ``n_unstable_equilibrium``, ``n_failed_tip``,
+        ``wrench_estimate``, ``force_normaliser``.
+
+    Warns
+    -----
+    LeftOutLoadsWarning
+        When any load is left out of a mean (module notes).
+    """
+    if wrench_estimate not in WRENCH_ESTIMATES:
+        raise ValueError(f"wrench_estimate must be one of {WRENCH_ESTIMATES}, got {wrench_estimate!r}")
+    if force_normaliser not in FORCE_NORMALISERS:
+        raise ValueError(f"force_normaliser must be one of {FORCE_NORMALISERS}, got {force_normaliser!r}")
+    if wrench_estimate == "tip" and model.dof < 3:
+        raise ValueError(f"wrench_estimate='tip' needs dof >= 3: a {model.dof}-DoF chain cannot reach an arbitrary "
+                         "tip pose (x, y, θ); use 'ik'")
+    sol = solution_for(beam, loads, solution, mesh)
+    if model.total_length > beam.length * (1 + 1e-6):
+        raise ValueError(f"model length {model.total_length:g} mm exceeds the beam's {beam.length:g} mm")
+    good = sol.converged()
+    n_fail_c = int(sol.n_failed)
+    if len(good) == 0:
+        raise ValueError("every continuum solve failed; no errors can be computed")
+    W = good.loads.wrenches
+    S = float(beam.length)
+
+    # Continuum IK at the model's joints: the guess for the equilibrium and the measured deflection.
+    # The shape is x, y, θ (the tangent puts each chord angle on its branch); the tips come with it,
+    # from the same quadrature sums.
+    s = model_joint_arc_lengths(model, S)
+    points, tips = good.collocation.shape(good.Z, s, tips=True)
+    points[:, 0, :2] = (model.base_length, 0.0)  # joint 1 ends the rigid base segment, which stays on the x axis
+    phi_ik = inverse_kinematics(points)
+    eq = model.equilibrium(W, guess=phi_ik)
+    ok = np.asarray(eq.success, dtype=bool) & np.asarray(eq.stable, dtype=bool)
+    n_unstable = int((np.asarray(eq.success, dtype=bool) & ~np.asarray(eq.stable, dtype=bool)).sum())
+
+    theta0 = float(good.unloaded.tip[2])
+    if theta_scale is not None:
+        theta_ref = _pos_or_none(float(theta_scale))
+    elif abs(theta0) > 1e-12:
+        theta_ref = abs(theta0)
+    else:
+        theta_ref = _pos_or_none(float(np.abs(tips[:, 2]).max()))
+    wnorm = np.abs(W).max(axis=0) if force_normaliser == "max" else W.max(axis=0) - W.min(axis=0)
+    norms = {"S": S, "theta": theta_ref, "fx": _pos_or_none(wnorm[0]), "fy": _pos_or_none(wnorm[1]),
+             "m": _pos_or_none(wnorm[2])}
+
+    n_fail_tip = 0
+    if wrench_estimate == "ik":
+        w_hat = model.estimate_wrench(phi_ik)
+        used_w = np.ones(len(W), dtype=bool)
+    elif wrench_estimate == "tip":
+        phi_tip, w_hat, used_w = tip_inverse(model, tips)
+        n_fail_tip = int((~used_w).sum())
+    elif wrench_estimate == "ik-jacobian":
+        w_hat = model.estimate_wrench(phi_ik, delta_phi=eq.phi - model.phi0[None, :])
+        used_w = ok
+    else:  # "equilibrium"
+        w_hat = model.estimate_wrench(eq.phi)
+        used_w = ok
+    dp = np.abs(tips[ok] - eq.tip[ok])
+    dw = np.abs(W - w_hat)[used_w]
+    errors = {
+        "e_x": _percent(dp[:, 0], S), "e_y": _percent(dp[:, 1], S), "e_theta": _percent(dp[:, 2], theta_ref),
+        "e_fx": _percent(dw[:, 0], norms["fx"]), "e_fy": _percent(dw[:, 1], norms["fy"]),
+        "e_m": _percent(dw[:, 2], norms["m"]),
+    }
+    absolute = {key: (float(v.mean()) if v.size else None)
+                for key, v in zip(("x", "y", "theta", "fx", "fy", "m"), (*dp.T, *dw.T))}
+    not_applicable = [key for key, norm in zip(("e_theta", "e_fx", "e_fy", "e_m"),
+                                               (theta_ref, norms["fx"], norms["fy"], norms["m"])) if norm is None]
+    out = {
+        **errors,
+        "absolute_errors": absolute,
+        "normalisers": norms,
+        "not_applicable": not_applicable,
+        "n_loads": int(len(sol)),
+        "n_used": int(ok.sum()),
+        "n_used_force": int(used_w.sum()),
+        "n_failed_continuum": n_fail_c,
+        "n_failed_equilibrium": int((~ok).sum()),
+        "n_unstable_equilibrium": n_unstable,
+        "n_failed_tip": n_fail_tip,
+        "wrench_estimate": wrench_estimate,
+        "force_normaliser": force_normaliser,
+    }
+    left = {"continuum solve failed": n_fail_c, "chain equilibrium failed or unstable": out["n_failed_equilibrium"],
+            "tip inverse failed": n_fail_tip}
+    if any(left.values()):
+        said = "; ".join(f"{v} {k}" for k, v in left.items() if v)
+        warnings.warn(f"evaluate: loads left out of the Eq. (16) means ({said}) of {len(sol)} loads; "
+                      "the counts are in the result", LeftOutLoadsWarning, stacklevel=2)
+    if details:
+        out["per_load"] = {"wrench": W, "tip": tips, "prb_tip": eq.tip, "equilibrium_ok": ok,
+                           "wrench_estimate": w_hat, "wrench_estimate_ok": used_w, "phi_ik": phi_ik,
+                           "phi_eq": eq.phi}
+    return out

@@ -1,0 +1,156 @@
+"""The planar continuum model's entry points: :func:`solve_beam` (one wrench), :func:`solve_beams` (a set).
+
+Both solve the elastica of Eq. (3)/(9) as transcribed by :mod:`prbcas.planar.collocation`, Newton
+first and IPOPT as fallback (:mod:`prbcas.planar.solvers`); :func:`solve_beams` sweeps the load
+set in continuation order on an executor (:mod:`prbcas.planar.sweep`). The results are the containers of
+:mod:`prbcas.planar.solution`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from ..core.options import ContinuumOptions
+from .collocation import Mesh, discretise
+from .loads import LoadSet
+from .member import Beam
+from .newton import choose_compiled
+from .solution import BatchSolution, BeamSolution
+from .solvers import check_accepted, check_solver, check_wrench, solve_one, solvers_for, unloaded_outcome
+from .sweep import continuation_order, run_sweep
+
+__all__ = ["solve_beam", "solve_beams", "solution_for", "BeamSolution", "BatchSolution", "continuation_order"]
+
+
+def solve_beam(beam: Beam, wrench, mesh: Mesh | None = None, solver: str = "newton", guess=None,
+               options: ContinuumOptions | None = None) -> BeamSolution:
+    """Solve the continuum model of Eq. (3) for one tip wrench.
+
+    Parameters
+    ----------
+    beam : Beam
+    wrench : array_like (3,)
+        [fx, fy, m] (N, N, N·mm).
+    mesh : Mesh, optional
+        Collocation mesh (default ``Mesh()``).
+    solver : {"newton", "ipopt"}
+        The first solver tried; the other is the fallback, then load continuation.
+    guess : array_like, optional
+        Initial nodal θ values (default: the unloaded shape).
+    options : ContinuumOptions, optional
+        Solver tolerances and budgets (default ``ContinuumOptions()``).
+
+    Returns
+    -------
+    BeamSolution
+    """
+    w = check_wrench(wrench)
+    check_solver(solver)
+    options = _check_options(options)
+    col = discretise(beam, mesh)
+    sv = solvers_for(col, options)
+    z_unl = col.z_unloaded
+    z0 = z_unl if guess is None else np.asarray(guess, dtype=float).ravel()
+    if z0.shape != z_unl.shape:
+        raise ValueError(f"guess must have {z_unl.size} entries (the mesh's unknowns), got {z0.size}")
+    out = solve_one(sv, w, z0, z_unl, solver)
+    Z, ok, status, used = out.z[None, :].copy(), np.array([out.success]), [out.status], [out.solver]
+    messages = [out.message]
+    check_accepted(sv, Z, w[None, :], ok, status, messages, used)
+    return BeamSolution(col, w, Z[0], bool(ok[0]), status[0], out.iterations, used[0], messages[0])
+
+
+def solve_beams(beam: Beam, loads, mesh: Mesh | None = None, solver: str = "newton", progress: bool = False,
+                executor=None, chunk_size: int | None = None, compiled: bool | None = None,
+                options: ContinuumOptions | None = None) -> BatchSolution:
+    """Solve the continuum model for every wrench of a LoadSet.
+
+    Loads are visited in :func:`prbcas.planar.sweep.continuation_order` and cut into chunks of ``chunk_size``
+    consecutive loads. Within a chunk each load starts from the solution of the previous converged
+    load, the first from the unloaded solution; chunks are independent, so they can run on any
+    executor and the results do not depend on which one (nor on the number of workers). Failed
+    loads are marked (``success`` False, status kept) and never stop the batch.
+
+    Parameters
+    ----------
+    beam : Beam
+    loads : LoadSet or array_like (N, 3)
+    mesh : Mesh, optional
+    solver : {"newton", "ipopt"}
+        The first solver tried per load. Newton runs as the batch engine of :mod:`prbcas.planar.newton`.
+    progress : bool
+        Show a progress bar (tqdm) on stderr (serial executor only).
+    executor : None, "serial", "processes", "dask", or an executor, optional
+        Where the chunks run (:func:`prbcas.core.executors.resolve_executor`): in this process (default),
+        in local worker processes, on a Dask cluster, or on a given
+        :class:`concurrent.futures.ProcessPoolExecutor`, :class:`prbcas.ProcessExecutor`,
+        :class:`prbcas.DaskExecutor` or ``distributed.Client``. Threads are refused.
+    chunk_size : int, optional
+        Loads per chunk (default ``options.chunk_size``, 1024); overrides the options.
+    compiled : bool, optional
+        Run the Newton engine as compiled C (True), in CasADi's virtual machine (False), or decide
+        (None: see :func:`prbcas.planar.newton.choose_compiled`). The results agree to round-off.
+    options : ContinuumOptions, optional
+        Solver tolerances, budgets and chunking (default ``ContinuumOptions()``).
+
+    Returns
+    -------
+    BatchSolution
+    """
+    if not isinstance(loads, LoadSet):
+        loads = LoadSet(loads)
+    check_solver(solver)
+    options = _check_options(options)
+    if chunk_size is not None:
+        if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
+            raise ValueError(f"chunk_size must be an integer >= 1 (loads per chunk), got {chunk_size!r}")
+        options = replace(options, chunk_size=int(chunk_size))
+    if compiled not in (None, True, False):
+        raise ValueError(f"compiled must be True, False or None (auto), got {compiled!r}")
+    t0 = time.perf_counter()
+    col = discretise(beam, mesh)
+    sv = solvers_for(col, options)
+    W = loads.wrenches
+    if solver == "newton":
+        choose_compiled(sv.engine, len(loads), compiled)
+    use_compiled = sv.engine.compiled_path is not None
+    u = unloaded_outcome(sv)
+    unloaded = BeamSolution(col, np.zeros(3), u.z, True, u.status, u.iterations, u.solver, u.message)
+    Z, success, status, messages, iterations, used = run_sweep(col, W, solver, options, executor, progress,
+                                                              use_compiled)
+    return BatchSolution(col, loads, Z, success, status, iterations, used, unloaded, time.perf_counter() - t0,
+                         messages)
+
+
+def solution_for(beam: Beam, loads=None, solution: BatchSolution | None = None,
+                 mesh: Mesh | None = None) -> BatchSolution:
+    """``solution`` if given (checked to belong to ``beam`` and ``loads``), else ``solve_beams(beam, loads)``.
+
+    The common entry of everything that consumes continuum solutions (fits, metrics): they accept a
+    precomputed :class:`BatchSolution` or loads to solve.
+    """
+    if solution is not None:
+        if not isinstance(solution, BatchSolution):
+            raise ValueError("solution must be a BatchSolution from prbcas.solve_beams")
+        if solution.beam is not beam:
+            raise ValueError("solution was computed for another beam")
+        if loads is not None and (len(loads) != len(solution.loads)
+                                  or not np.array_equal(np.asarray(loads), solution.loads.wrenches)):
+            raise ValueError("solution was computed for other loads")
+        return solution
+    if loads is None:
+        raise ValueError("give loads (a LoadSet) or a precomputed solution")
+    if not isinstance(loads, LoadSet):
+        loads = LoadSet(loads)
+    return solve_beams(beam, loads, mesh=mesh)
+
+
+def _check_options(options) -> ContinuumOptions:
+    if options is None:
+        return ContinuumOptions()
+    if not isinstance(options, ContinuumOptions):
+        raise ValueError(f"options must be a prbcas.ContinuumOptions, got {type(options).__name__}")
+    return options
