@@ -221,7 +221,7 @@ def main(quick: bool = False, progress: bool = True) -> dict:
             rows.append([n, tag, ms[n].stiffness[0] / 1000, ms[n].stiffness[1] / 1000,
                          *(es[n][k] for k in prbcas.planar.metrics.ERROR_KEYS)])
     C.write_table(res_dir, "v_a_grid_sensitivity",
-                  ["dof", "grid", "k1 (N·m/rad)", "k2 (N·m/rad)", 
+                  ["dof", "grid", "k1 (N·m/rad)", "k2 (N·m/rad)",
                    *(f"{k} (%)" for k in prbcas.planar.metrics.ERROR_KEYS)],
                   rows, "V-A: sensitivity of Tables I-II to the 3410-load grid (stated EI)",
                   "Left-out counts are summed over the table's models (both grids, every DoF).",
