@@ -131,7 +131,7 @@ def agreement(mujoco, pin, model, loads, n_random: int, seed: int = 0) -> dict:
     eq = model.equilibrium(loads)
     ok = eq.success & eq.stable
     balance = 0.0
-    for phi, w in zip(eq.q[ok], loads.wrenches[ok]):
+    for phi, w in zip(eq.phi[ok], loads.wrenches[ok]):
         d.qpos[:], d.qvel[:], d.qfrc_applied[:] = qpos_of(phi), 0.0, 0.0
         mujoco.mj_forward(m, d)
         mujoco.mj_applyFT(m, d, w[:3].copy(), w[3:].copy(), d.site_xpos[sid].copy(), int(m.site_bodyid[sid]),
@@ -242,10 +242,10 @@ def main(quick: bool = False, progress: bool = True) -> int:
                 model = models[n]
                 eq = model.equilibrium(w)
                 sim = simulate(mujoco, model, w)
-                cases[(label, n)] = {"continuum": cs, "prb_points": model.points(eq.q), "mujoco": sim}
+                cases[(label, n)] = {"continuum": cs, "prb_points": model.points(eq.phi), "mujoco": sim}
                 rows.append([n, label, *w, *sim["tip"], bool(eq.success and eq.stable), bool(sim["settled"]),
                              float(np.abs(sim["tip"] - eq.tip_position).max()),
-                             rotation_angle(sim["R"], eq.tip_rotation), float(np.abs(sim["phi"] - eq.q).max()),
+                             rotation_angle(sim["R"], eq.tip_rotation), float(np.abs(sim["phi"] - eq.phi).max()),
                              float(np.linalg.norm(sim["tip"] - cs.tip_position)),
                              rotation_angle(sim["R"], cs.tip_rotation), sim["time"], sim["steps"], sim["max_qvel"],
                              sim["bad_qacc"]])

@@ -68,7 +68,7 @@ def fig_shapes(rod, models, out_path):
         for n, ls in ((min(models), "--"), (n_show, ":")):
             m = models[n]
             eq = m.equilibrium(w)
-            pts = m.points(eq.q)
+            pts = m.points(eq.phi)
             tip_err[f"{label}, n={n}"] = float(np.linalg.norm(pts[-1] - cs.tip_position))
             ax.plot(pts[:, 0], pts[:, 1], pts[:, 2], color=col, lw=1.0, ls=ls, marker="o", ms=2.5,
                     label=f"PRB n = {n}" if i == 0 else None)
@@ -79,7 +79,7 @@ def fig_shapes(rod, models, out_path):
             m = models[min(models)]
             eq = m.equilibrium(w)
             sj = np.concatenate([[0], np.cumsum(m.lengths)])
-            dj = m.points(eq.q) - m.points(m.phi0)  # the chain's own deflection from its no-load pose
+            dj = m.points(eq.phi) - m.points(m.phi0)  # the chain's own deflection from its no-load pose
             for j, name in enumerate("xyz"):
                 ax2.plot(sj, dj[:, j], ls="none", marker="o", color=plotting.series_color(j),
                          label=f"PRB n = {min(models)} joints Δ{name}")

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 import prbcas
-from prbcas import executors as parallel
-from prbcas import sweep
+from prbcas.core import executors as parallel
+from prbcas.planar import sweep
 from prbcas.planar import compiled, newton, solvers
 from prbcas.planar.collocation import discretise
 
@@ -66,9 +66,9 @@ def test_engine_agrees_with_casadi_rootfinder_and_ipopt(ctr):
     for q in range(len(loads)):
         z_ref = np.asarray(rf(col.z_unloaded, loads[q])).ravel()
         assert np.abs(col.tips(z_ref)[0] - sol.tips[q]).max() <= 1e-11 * ctr.length
-        z_ip, ok, _, _, _ = sv.run_ipopt(col.z_unloaded, loads[q])
-        assert ok
-        assert np.abs(col.tips(z_ip)[0] - sol.tips[q]).max() <= 1e-9 * ctr.length
+        attempt = sv.run_ipopt(col.z_unloaded, loads[q])
+        assert attempt.ok
+        assert np.abs(col.tips(attempt.z)[0] - sol.tips[q]).max() <= 1e-9 * ctr.length
 
 
 def test_sweep_reports_iterations_and_residuals(ctr):

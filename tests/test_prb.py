@@ -101,7 +101,7 @@ def test_fit_many_dofs_from_one_solve_and_solution_reuse(monkeypatch):
     beam = prbcas.Beam.ctr_inner_tube()
     loads = prbcas.LoadSet.polar(f=(0, 0.0075, 3), psi=(0, 2 * np.pi, 5), m=(0, 0.2, 3))
     sol = prbcas.solve_beams(beam, loads)
-    from prbcas import continuum
+    from prbcas.planar import solve as continuum
 
     def no_solve(*a, **k):
         raise AssertionError("fit_prb must reuse the given solution")

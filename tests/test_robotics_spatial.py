@@ -154,7 +154,7 @@ def test_mujoco_springs_balance_the_tip_wrench_at_the_prb_equilibrium(mujoco, mo
     for w in wrenches(model):
         eq = model.equilibrium(w)
         assert eq.success and eq.stable
-        for phi, balanced in ((eq.q, True), (eq.q + 0.05, False)):
+        for phi, balanced in ((eq.phi, True), (eq.phi + 0.05, False)):
             d.qpos[:], d.qvel[:], d.qfrc_applied[:] = qpos_of(phi, joints), 0.0, 0.0
             mujoco.mj_forward(m, d)
             apply_tip_wrench(mujoco, m, d, w, scale)
@@ -192,7 +192,7 @@ def test_damped_mujoco_simulation_settles_at_the_prb_equilibrium(mujoco, model, 
     shrinks an initial error below S by e^{-20} ≈ 2e-9, so the tip must agree to 1e-6·S."""
     w = wrenches(model)[0]
     eq = model.equilibrium(w)
-    A = np.asarray(model._fn("residual_jacobian")(eq.q.ravel(), w, model.parameters))  # noqa: SLF001 (test)
+    A = np.asarray(model._fn("residual_jacobian")(eq.phi.ravel(), w, model.parameters))  # noqa: SLF001 (test)
     damping = 1e-2 * model.stiffness.max()  # the default τ_d·max k
     tau = damping / np.linalg.eigvals(A).real.min()
     m, d = load(mujoco, model, timestep=1e-3, spatial_joints=joints)

@@ -48,7 +48,7 @@ def test_equilibrium_under_a_force_minimises_the_potential():
         return 0.5 * np.dot(m.stiffness.ravel() * d, d) - F @ m.tip(x)[0]
 
     ref = minimize(V, m.phi0.ravel(), method="BFGS", options={"gtol": 1e-10})
-    assert np.abs(ref.x - eq.q.ravel()).max() <= 1e-6
+    assert np.abs(ref.x - eq.phi.ravel()).max() <= 1e-6
 
 
 def test_equilibrium_with_moments_solves_the_statics_and_estimates_its_wrench():
@@ -57,8 +57,8 @@ def test_equilibrium_with_moments_solves_the_statics_and_estimates_its_wrench():
     eq = m.equilibrium(w)
     assert eq.success and eq.residual <= 1e-10
     # τ = Jᵀw must equal K Δφ (independent evaluation through the Jacobian and the torque function)
-    assert np.allclose(m.jacobian(eq.q).T @ w, m.stiffness.ravel() * (eq.q - m.phi0).ravel(), rtol=0, atol=1e-10)
-    assert np.abs(m.estimate_wrench(eq.q) - w).max() <= 1e-9
+    assert np.allclose(m.jacobian(eq.phi).T @ w, m.stiffness.ravel() * (eq.phi - m.phi0).ravel(), rtol=0, atol=1e-10)
+    assert np.abs(m.estimate_wrench(eq.phi) - w).max() <= 1e-9
 
 
 def test_one_joint_chain_buckles_at_k_over_l():
@@ -74,7 +74,7 @@ def test_one_joint_chain_buckles_at_k_over_l():
 def test_cartesian_compliance_matches_finite_differences_of_equilibria():
     m = random_model()
     w = np.array([0.1, -0.1, 0.05, 0.2, 0.1, -0.2])
-    q = m.equilibrium(w).q
+    q = m.equilibrium(w).phi
     C = m.cartesian_compliance(q, w)
     h = 1e-6
     for j in range(3):  # force directions: the translational response

@@ -10,6 +10,10 @@ model file (:meth:`prbcas.PRBModel.from_dict`) and of an export alike.
 
 from __future__ import annotations
 
+#: Most wrenches a load-set builder (``LoadSet.grid``, ``LoadSet.polar``, ``SpatialLoadSet.spherical``) or a
+#: config file makes: a guard against a typo such as a count of 10**6 in each of three ranges, which
+#: would exhaust memory before any solve.
+MAX_LOADS = 10_000_000
 #: Largest DoF accepted by fits, model files and exports.
 MAX_DOF = 200
 #: Largest model file read by :func:`prbcas.read_model` (bytes); a 200-DoF fit document is ~30 kB.

@@ -9,7 +9,8 @@ takes effect: there is no module global that a cached engine has already baked i
 from __future__ import annotations
 
 import numbers
-from dataclasses import dataclass, field
+import warnings
+from dataclasses import dataclass, field, replace
 
 
 def _check(name: str, value, kind: str, low=None, high=None):
@@ -66,22 +67,38 @@ class NewtonOptions:
 
 @dataclass(frozen=True)
 class IpoptOptions:
-    """IPOPT minimising the discrete energy Π_h (the canonical solver and the fallback)."""
+    """IPOPT: the canonical solver and the fallback of both kinds (planar: minimising the discrete
+    energy Π_h; spatial: the feasibility NLP of the rod's equations).
+
+    Attributes
+    ----------
+    tol, acceptable_tol, max_iter
+        IPOPT's own tolerances and iteration budget.
+    constr_viol_tol : float or None
+        IPOPT's constraint-violation tolerance (None: IPOPT's default; the spatial default is 1e-13).
+    """
 
     tol: float = 1e-13
     acceptable_tol: float = 1e-10
     max_iter: int = 300
+    constr_viol_tol: float | None = None
 
     def __post_init__(self):
         _check("tol", self.tol, "real", 0.0, 1.0)
         _check("acceptable_tol", self.acceptable_tol, "real", 0.0, 1.0)
         _check("max_iter", self.max_iter, "int", 1, 100000)
+        if self.constr_viol_tol is not None:
+            _check("constr_viol_tol", self.constr_viol_tol, "real", 0.0, 1.0)
 
     def nlpsol_options(self) -> dict:
-        """Options for ``casadi.nlpsol(..., "ipopt", ...)``: quiet, with these tolerances."""
-        return {"error_on_fail": False, "print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
-                "ipopt.tol": self.tol, "ipopt.acceptable_tol": self.acceptable_tol,
-                "ipopt.max_iter": self.max_iter}
+        """Options for ``casadi.nlpsol(..., "ipopt", ...)``: quiet, with these tolerances
+        (``constr_viol_tol`` None: IPOPT's default)."""
+        options = {"error_on_fail": False, "print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
+                   "ipopt.tol": self.tol, "ipopt.acceptable_tol": self.acceptable_tol,
+                   "ipopt.max_iter": self.max_iter}
+        if self.constr_viol_tol is not None:
+            options["ipopt.constr_viol_tol"] = self.constr_viol_tol
+        return options
 
 
 @dataclass(frozen=True)
@@ -148,24 +165,16 @@ class ChainOptions:
 
 
 @dataclass(frozen=True)
-class RodOptions:
-    """How a spatial rod solve runs and what it accepts (:mod:`prbcas.spatial.solvers`).
-
-    Part of the key under which a rod's solvers and its unloaded solution are cached on its
-    collocation, so every field takes effect whenever it is changed.
+class RodNewtonOptions:
+    """Newton on the spatial rod's collocation equations G(z; w) = 0 (:mod:`prbcas.spatial.newton`).
 
     Attributes
     ----------
-    residual_tol : float
-        A solution is accepted when ‖G(z; w)‖∞ <= residual_tol (the scaled collocation equations,
-        rows O(h·|u|), dimensionless), whatever the solver said.
-    resolution_tol : float
-        A converged load whose tip moves by more than resolution_tol·S between the collocation and a
-        (d+3)-point Gauss rule on the same quaternion polynomials is not resolved by the mesh
-        (failed as MESH_TOO_COARSE): a guard against meaningless results, not an accuracy target.
-    newton_abstol, newton_abstol_step, newton_max_iter
-        Newton on G(z; w) = 0: stop on ‖G‖∞, on a vanishing step, iteration budget.
-    newton_engine : {"block", "casadi"}
+    abstol, abstol_step : float
+        Stop on ‖G‖∞ <= abstol (the scaled equations, dimensionless), or on a vanishing step.
+    max_iter : int
+        Newton iterations per solve.
+    engine : {"block", "casadi"}
         ``"block"``: the block elimination along the rod of :mod:`prbcas.spatial.newton`, keeping the
         last factorisation along a sweep (chord steps, refreshed when a step does not contract);
         ``"casadi"``: CasADi's 'newton' rootfinder (sparse LU of the full Jacobian every iteration).
@@ -177,46 +186,117 @@ class RodOptions:
         timing noise, 0.03 about twice as slow); 0.3 keeps the chord steps' contraction faster.
     predict : bool
         Secant predictor along a load sweep (False: each load starts from the previous solution).
-    ipopt : IpoptOptions
-        IPOPT on the feasibility NLP min 0 s.t. G(z; w) = 0.
-    ipopt_constr_viol_tol : float
-        IPOPT's constraint-violation tolerance (the equations are all constraints here).
-    chunk_size : int
-        Loads per chunk of the continuation order in :func:`prbcas.spatial.solve_rods`.
     """
 
-    residual_tol: float = 1e-10
-    resolution_tol: float = 1e-3
-    newton_abstol: float = 1e-13
-    newton_abstol_step: float = 1e-15
-    newton_max_iter: int = 25
-    newton_engine: str = "block"
+    abstol: float = 1e-13
+    abstol_step: float = 1e-15
+    max_iter: int = 25
+    engine: str = "block"
     chord_rate: float = 0.3
     predict: bool = True
-    ipopt: IpoptOptions = field(default_factory=lambda: IpoptOptions(tol=1e-12, acceptable_tol=1e-6, max_iter=200))
-    ipopt_constr_viol_tol: float = 1e-13
-    chunk_size: int = 1024
 
     def __post_init__(self):
-        if not isinstance(self.ipopt, IpoptOptions):
-            raise ValueError(f"ipopt must be an IpoptOptions, got {type(self.ipopt).__name__}")
-        _check("residual_tol", self.residual_tol, "real", 0.0, 1.0)
-        _check("resolution_tol", self.resolution_tol, "real", 0.0, 1.0)
-        _check("newton_abstol", self.newton_abstol, "real", 0.0, 1e-3)
-        _check("newton_abstol_step", self.newton_abstol_step, "real", 0.0, 1e-3)
-        _check("newton_max_iter", self.newton_max_iter, "int", 1, 10000)
-        if self.newton_engine not in ("block", "casadi"):
-            raise ValueError(f"newton_engine must be 'block' or 'casadi', got {self.newton_engine!r}")
+        _check("abstol", self.abstol, "real", 0.0, 1e-3)
+        _check("abstol_step", self.abstol_step, "real", 0.0, 1e-3)
+        _check("max_iter", self.max_iter, "int", 1, 10000)
+        if self.engine not in ("block", "casadi"):
+            raise ValueError(f"engine must be 'block' or 'casadi', got {self.engine!r}")
         _check("chord_rate", self.chord_rate, "real", 1e-6, 0.9)
         _check("predict", self.predict, "bool")
-        _check("ipopt_constr_viol_tol", self.ipopt_constr_viol_tol, "real", 0.0, 1.0)
-        _check("chunk_size", self.chunk_size, "int", 1)
 
     def rootfinder_options(self) -> dict:
         """Options for ``casadi.rootfinder(..., "newton", ...)``."""
-        return {"error_on_fail": False, "abstol": self.newton_abstol, "abstolStep": self.newton_abstol_step,
-                "max_iter": self.newton_max_iter}
+        return {"error_on_fail": False, "abstol": self.abstol, "abstolStep": self.abstol_step,
+                "max_iter": self.max_iter}
+
+
+#: RodOptions' flat names of the 0.2 release -> (nested options object, its field).
+_ROD_FLAT_NAMES = {"newton_abstol": ("newton", "abstol"), "newton_abstol_step": ("newton", "abstol_step"),
+                   "newton_max_iter": ("newton", "max_iter"), "newton_engine": ("newton", "engine"),
+                   "chord_rate": ("newton", "chord_rate"), "predict": ("newton", "predict"),
+                   "ipopt_constr_viol_tol": ("ipopt", "constr_viol_tol")}
+
+
+def _rod_ipopt_default() -> IpoptOptions:
+    return IpoptOptions(tol=1e-12, acceptable_tol=1e-6, max_iter=200, constr_viol_tol=1e-13)
+
+
+@dataclass(frozen=True, init=False)
+class RodOptions:
+    """How a spatial rod solve runs and what it accepts (:mod:`prbcas.spatial.solvers`).
+
+    Nested as :class:`ContinuumOptions` is: ``newton`` and ``ipopt`` options, then the acceptance
+    tolerances and the chunking. Part of the key under which a rod's solvers and its unloaded
+    solution are cached on its collocation, so every field takes effect whenever it is changed.
+
+    Attributes
+    ----------
+    newton : RodNewtonOptions
+    ipopt : IpoptOptions
+        IPOPT on the feasibility NLP min 0 s.t. G(z; w) = 0 (default tol 1e-12, acceptable_tol 1e-6,
+        max_iter 200, constr_viol_tol 1e-13: the equations are all constraints here).
+    residual_tol : float
+        A solution is accepted when ‖G(z; w)‖∞ <= residual_tol (the scaled collocation equations,
+        rows O(h·|u|), dimensionless), whatever the solver said.
+    resolution_tol : float
+        A converged load whose tip moves by more than resolution_tol·S between the collocation and a
+        (d+3)-point Gauss rule on the same quaternion polynomials is not resolved by the mesh
+        (failed as MESH_TOO_COARSE): a guard against meaningless results, not an accuracy target.
+    chunk_size : int
+        Loads per chunk of the continuation order in :func:`prbcas.spatial.solve_rods`.
+
+    The flat names of the previous release (``newton_abstol``, ``newton_abstol_step``,
+    ``newton_max_iter``, ``newton_engine``, ``chord_rate``, ``predict``, ``ipopt_constr_viol_tol``)
+    still work as keyword arguments and attributes, with a DeprecationWarning.
+    """
+
+    newton: RodNewtonOptions
+    ipopt: IpoptOptions
+    residual_tol: float
+    resolution_tol: float
+    chunk_size: int
+
+    def __init__(self, newton: RodNewtonOptions | None = None, ipopt: IpoptOptions | None = None,
+                 residual_tol: float = 1e-10, resolution_tol: float = 1e-3, chunk_size: int = 1024, **flat):
+        newton = RodNewtonOptions() if newton is None else newton
+        ipopt = _rod_ipopt_default() if ipopt is None else ipopt
+        if not isinstance(newton, RodNewtonOptions):
+            raise ValueError(f"newton must be a RodNewtonOptions, got {type(newton).__name__}")
+        if not isinstance(ipopt, IpoptOptions):
+            raise ValueError(f"ipopt must be an IpoptOptions, got {type(ipopt).__name__}")
+        unknown = sorted(set(flat) - set(_ROD_FLAT_NAMES))
+        if unknown:
+            raise TypeError(f"RodOptions got an unexpected keyword argument {unknown[0]!r}")
+        if flat:
+            warnings.warn(f"RodOptions({', '.join(sorted(flat))}=...): the flat names are deprecated; use "
+                          "RodOptions(newton=RodNewtonOptions(...), ipopt=IpoptOptions(...))",
+                          DeprecationWarning, stacklevel=2)
+            nested = {"newton": {}, "ipopt": {}}
+            for name, value in flat.items():
+                group, fieldname = _ROD_FLAT_NAMES[name]
+                nested[group][fieldname] = value
+            newton = replace(newton, **nested["newton"]) if nested["newton"] else newton
+            ipopt = replace(ipopt, **nested["ipopt"]) if nested["ipopt"] else ipopt
+        for name, value in (("newton", newton), ("ipopt", ipopt), ("residual_tol", residual_tol),
+                            ("resolution_tol", resolution_tol), ("chunk_size", chunk_size)):
+            object.__setattr__(self, name, value)
+        _check("residual_tol", self.residual_tol, "real", 0.0, 1.0)
+        _check("resolution_tol", self.resolution_tol, "real", 0.0, 1.0)
+        _check("chunk_size", self.chunk_size, "int", 1)
+
+    def __getattr__(self, name):
+        # only reached for names that are not fields: the deprecated flat ones
+        if name in _ROD_FLAT_NAMES:
+            group, fieldname = _ROD_FLAT_NAMES[name]
+            warnings.warn(f"RodOptions.{name} is deprecated; use RodOptions.{group}.{fieldname}",
+                          DeprecationWarning, stacklevel=2)
+            return getattr(object.__getattribute__(self, group), fieldname)
+        raise AttributeError(f"'RodOptions' object has no attribute {name!r}")
+
+    def rootfinder_options(self) -> dict:
+        """Options for ``casadi.rootfinder(..., "newton", ...)``."""
+        return self.newton.rootfinder_options()
 
     def nlpsol_options(self) -> dict:
         """Options for ``casadi.nlpsol(..., "ipopt", ...)`` on the feasibility NLP."""
-        return {**self.ipopt.nlpsol_options(), "ipopt.constr_viol_tol": self.ipopt_constr_viol_tol}
+        return self.ipopt.nlpsol_options()

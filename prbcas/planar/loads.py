@@ -2,82 +2,14 @@
 
 from __future__ import annotations
 
-import math
 import numbers
 
 import numpy as np
 
-#: Most wrenches a builder (:meth:`LoadSet.grid`, :meth:`LoadSet.polar`) makes: a guard against a
-#: typo such as a count of 10**6 in each of three ranges, which would exhaust memory before any solve.
-MAX_LOADS = 10_000_000
+from ..core.checks import check_load_count, value_range, wrench_rows
+from ..core.limits import MAX_LOADS
 
-
-def value_range(spec, name: str) -> np.ndarray:
-    """A ``(start, stop, count)`` triple (inclusive, like ``numpy.linspace``) or a single number.
-
-    Shared by the planar and the spatial load sets; ValueError names ``name`` and what is allowed.
-    """
-    if isinstance(spec, numbers.Real) and not isinstance(spec, bool):
-        value = float(spec)
-        if not np.isfinite(value):
-            raise ValueError(f"{name} must be finite, got {spec!r}")
-        return np.array([value])
-    try:
-        start, stop, count = spec
-    except (TypeError, ValueError):
-        raise ValueError(
-            f"{name} must be a number or a (start, stop, count) triple, got {spec!r}"
-        ) from None
-    for label, v in (("start", start), ("stop", stop)):
-        if isinstance(v, bool) or not isinstance(v, numbers.Real) or not np.isfinite(v):
-            raise ValueError(f"{name} {label} must be a finite number, got {v!r}")
-    if isinstance(count, bool) or not isinstance(count, numbers.Integral) or count < 1:
-        raise ValueError(f"{name} count must be an integer >= 1, got {count!r}")
-    if count == 1 and start != stop:
-        raise ValueError(f"{name}: a count of 1 needs start == stop, got {start!r} and {stop!r}")
-    if count > MAX_LOADS:
-        raise ValueError(f"{name} count must be at most {MAX_LOADS}, got {count!r}")
-    if not math.isfinite(float(stop) - float(start)):
-        raise ValueError(f"{name} range [{start!r}, {stop!r}] is too wide: stop - start overflows")
-    return np.linspace(float(start), float(stop), int(count))
-
-
-def _product(name: str, *ranges: np.ndarray) -> None:
-    total = math.prod(r.size for r in ranges)
-    if total > MAX_LOADS:
-        counts = " x ".join(str(r.size) for r in ranges)
-        raise ValueError(f"{name} would make {counts} = {total} loads; at most {MAX_LOADS} allowed")
-
-
-def wrench_rows(wrenches, names: tuple, units: str) -> np.ndarray:
-    """Wrenches as a read-only N×len(names) float array, N >= 1, finite; else ValueError saying what is wrong.
-
-    Shared by the planar :class:`LoadSet` and :class:`prbcas.spatial.SpatialLoadSet`; ``names`` are
-    the components (``("fx", "fy", "m")``), ``units`` their units for the messages.
-    """
-    m, cols = len(names), ", ".join(names)
-    if isinstance(wrenches, (str, bytes)):
-        raise ValueError(f"wrenches must be an N×{m} array of numbers [{cols}], got the string {wrenches!r}")
-    try:
-        kind = np.asarray(wrenches).dtype.kind
-    except (TypeError, ValueError):  # ragged nesting: reported below
-        kind = "O"
-    kinds = {"U": "strings", "S": "bytes", "b": "booleans", "M": "dates", "m": "time spans"}
-    if kind in kinds:
-        raise ValueError(f"wrenches must be numbers [{cols}] {units}, got an array of {kinds[kind]}")
-    try:
-        w = np.array(wrenches, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"wrenches must be an N×{m} array of numbers [{cols}]") from None
-    if w.ndim == 1 and w.shape[0] == m:
-        w = w[None, :]
-    if w.ndim != 2 or w.shape[1] != m or w.shape[0] < 1:
-        raise ValueError(f"wrenches must be an N×{m} array [{cols}] with N >= 1, got shape {w.shape}")
-    if not np.isfinite(w).all():
-        q = int(np.flatnonzero(~np.isfinite(w).all(axis=1))[0])
-        raise ValueError(f"wrenches must be finite; row {q} is {w[q].tolist()} (NaN or infinity)")
-    w.setflags(write=False)
-    return w
+__all__ = ["LoadSet", "MAX_LOADS", "value_range", "wrench_rows"]
 
 
 class LoadSet:
@@ -138,7 +70,7 @@ class LoadSet:
             Each component as a single value or an inclusive linspace triple (N, N, N·mm).
         """
         a, b, c = value_range(fx, "fx"), value_range(fy, "fy"), value_range(m, "m")
-        _product("LoadSet.grid", a, b, c)
+        check_load_count("LoadSet.grid", a, b, c)
         FX, FY, M = np.meshgrid(a, b, c, indexing="ij")
         return cls(np.column_stack([FX.ravel(), FY.ravel(), M.ravel()]))
 
@@ -196,7 +128,7 @@ class LoadSet:
                              "(give e.g. [0, \"2*pi\", 31], not degrees)")
         if not endpoint and b.size > 1:
             b = np.linspace(float(psi[0]), float(psi[1]), b.size, endpoint=False)
-        _product("LoadSet.polar", a, b, c)
+        check_load_count("LoadSet.polar", a, b, c)
         F, P, M = np.meshgrid(a, b, c, indexing="ij")
         F, P, M = F.ravel(), P.ravel(), M.ravel()
         return cls(np.column_stack([F * np.cos(P), F * np.sin(P), M]))

@@ -1,26 +1,27 @@
-"""Continuum solutions: one load (:class:`BeamSolution`) and a load set (:class:`BatchSolution`).
+"""Planar continuum solutions: one load (:class:`BeamSolution`) and a load set (:class:`BatchSolution`).
 
 A solution keeps the nodal θ values of the collocation polynomial, so the shape [x, y, θ] at any arc
 length and the internal moment m(s) of Eq. (1) follow without re-solving: one solve per load
-serves every PRB DoF (Algorithm 2, step 6).
+serves every PRB DoF (Algorithm 2, step 6). The attributes shared with the spatial kind are those of
+:class:`prbcas.core.solution.SolutionBase` and :class:`prbcas.core.solution.BatchSolutionBase`.
 """
 
 from __future__ import annotations
 
-import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.status import Status
-from .collocation import Collocation, Mesh
-from .loads import LoadSet
+from ..core.solution import BatchSolutionBase, SolutionBase, ipopt_return_status
+from .collocation import Collocation
 from .member import Beam
+
+__all__ = ["BeamSolution", "BatchSolution", "internal_moment", "ipopt_return_status"]
 
 
 @dataclass
-class BeamSolution:
-    """The continuum solution for one tip wrench.
+class BeamSolution(SolutionBase):
+    """The planar continuum solution for one tip wrench.
 
     Attributes
     ----------
@@ -28,44 +29,28 @@ class BeamSolution:
         [fx, fy, m] (N, N, N·mm).
     z : ndarray (K·d,)
         Nodal θ values of the collocation polynomial.
-    success : bool
-        Whether the equations were solved (residual checked independently of the solver's word).
-    status : Status
-        The outcome (:class:`prbcas.core.status.Status`; its value is what JSON shows).
-    iterations : int
-        Newton or IPOPT iterations spent, continuation steps included.
-    solver : str
-        ``"newton"``, ``"ipopt"`` or ``"continuation"``.
-    message : str
-        Human-readable detail: the solver's own word (IPOPT's return status), the residual, or why
-        it failed.
+    success, status, iterations, solver, message, solver_status, member, mesh
+        As in :class:`prbcas.core.solution.SolutionBase`.
+    tip : ndarray (3,)
+        Tip pose [x(S), y(S), θ(S)] (mm, mm, rad); ``tip_position`` is its [x, y].
     """
 
-    collocation: Collocation = field(repr=False)
-    wrench: np.ndarray
-    z: np.ndarray = field(repr=False)
-    success: bool
-    status: Status
-    iterations: int
-    solver: str
-    message: str = ""
+    member_attribute = "beam"
 
     @property
     def beam(self) -> Beam:
-        """The member that was solved."""
+        """The member that was solved (:attr:`member`)."""
         return self.collocation.beam
-
-    @property
-    def solver_status(self) -> str | None:
-        """IPOPT's own return status (e.g. ``"Search_Direction_Becomes_Too_Small"``) when IPOPT gave
-        this result, else None. Its word on its own stopping test, not the outcome: that is
-        :attr:`status` (the residual and stability are checked independently of it)."""
-        return ipopt_return_status(self.solver, self.message)
 
     @property
     def tip(self) -> np.ndarray:
         """Tip pose [x(S), y(S), θ(S)] (mm, mm, rad)."""
         return self.collocation.tips(self.z)[0]
+
+    @property
+    def tip_position(self) -> np.ndarray:
+        """Tip position [x(S), y(S)] (mm)."""
+        return self.tip[:2]
 
     def shape(self, s) -> np.ndarray:
         """Rows [x, y, θ] at arc lengths ``s`` (mm), from the collocation polynomials: len(s)×3."""
@@ -74,15 +59,6 @@ class BeamSolution:
     def moment(self, s) -> np.ndarray:
         """Internal bending moment m(s) (N·mm) by the static equilibrium of Eq. (1)."""
         return internal_moment(self.collocation, self.z[None, :], self.wrench[None, :], s)[0]
-
-
-def ipopt_return_status(solver: str, message: str) -> str | None:
-    """IPOPT's return status as quoted in a solve's message ("ipopt: <status>"), when ``solver`` is
-    IPOPT; else None."""
-    if solver != "ipopt":
-        return None
-    found = re.findall(r"ipopt: ([A-Za-z_]+)", message)
-    return found[-1] if found else None
 
 
 def internal_moment(col: Collocation, Z, W, s) -> np.ndarray:
@@ -96,75 +72,37 @@ def internal_moment(col: Collocation, Z, W, s) -> np.ndarray:
 
 
 @dataclass
-class BatchSolution:
-    """Continuum solutions for every load of a LoadSet (one solve per load serves every PRB DoF).
+class BatchSolution(BatchSolutionBase):
+    """Planar continuum solutions for every load of a :class:`prbcas.LoadSet` (one solve per load
+    serves every PRB DoF).
 
     Attributes
     ----------
     loads : LoadSet
     Z : ndarray (N, K·d)
         Nodal θ values per load (NaN rows where ``success`` is False).
-    success : ndarray of bool (N,)
-    status : list of Status
-        Per-load outcome (:class:`prbcas.core.status.Status`).
-    iterations : ndarray of int (N,)
-    solver : list of str
-        Per-load solver that succeeded (or ``"continuation"``).
-    unloaded : BeamSolution
-        The solution for w = 0 (the no-load shape of Algorithm 2, step 3).
-    wall_time : float
-        Seconds spent solving.
-    messages : list of str
-        Per-load detail (see :attr:`BeamSolution.message`).
+    success, status, iterations, solver, messages, unloaded, wall_time, solver_status, member, mesh
+        As in :class:`prbcas.core.solution.BatchSolutionBase`.
+    tips : ndarray (N, 3)
+        Tip poses [x, y, θ]; ``tip_positions`` are their [x, y].
     """
 
-    collocation: Collocation = field(repr=False)
-    loads: LoadSet
-    Z: np.ndarray = field(repr=False)
-    success: np.ndarray
-    status: list
-    iterations: np.ndarray
-    solver: list
-    unloaded: BeamSolution = field(repr=False)
-    wall_time: float = 0.0
-    messages: list = field(default=None, repr=False)
-
-    def __post_init__(self):
-        if self.messages is None:
-            self.messages = [""] * len(self.status)
+    single = BeamSolution
 
     @property
     def beam(self) -> Beam:
-        """The member that was solved."""
+        """The member that was solved (:attr:`member`)."""
         return self.collocation.beam
-
-    @property
-    def solver_status(self) -> list:
-        """Per load, IPOPT's own return status where IPOPT gave the result, else None
-        (:attr:`BeamSolution.solver_status`)."""
-        return [ipopt_return_status(s, m) for s, m in zip(self.solver, self.messages)]
-
-    @property
-    def mesh(self) -> Mesh:
-        """The collocation mesh of the solutions."""
-        return self.collocation.mesh
-
-    def __len__(self) -> int:
-        return len(self.loads)
-
-    def __getitem__(self, q: int) -> BeamSolution:
-        return BeamSolution(self.collocation, self.loads[q].copy(), self.Z[q].copy(), bool(self.success[q]),
-                            self.status[q], int(self.iterations[q]), self.solver[q], self.messages[q])
-
-    @property
-    def n_failed(self) -> int:
-        """Number of loads that did not converge, continuation included."""
-        return int((~self.success).sum())
 
     @property
     def tips(self) -> np.ndarray:
         """N×3 tip poses [x, y, θ] (NaN rows for failed loads)."""
         return self.collocation.tips(self.Z)
+
+    @property
+    def tip_positions(self) -> np.ndarray:
+        """N×2 tip positions [x, y] (mm)."""
+        return self.tips[:, :2]
 
     def shape(self, s) -> np.ndarray:
         """[x, y, θ] of every load at arc lengths ``s``: N×len(s)×3."""
@@ -173,11 +111,3 @@ class BatchSolution:
     def moment(self, s) -> np.ndarray:
         """Internal moment m(s) of every load (N·mm): N×len(s)."""
         return internal_moment(self.collocation, self.Z, self.loads.wrenches, s)
-
-    def converged(self) -> BatchSolution:
-        """The solutions of the converged loads only."""
-        idx = np.flatnonzero(self.success)
-        return BatchSolution(self.collocation, self.loads.subset(idx), self.Z[idx], self.success[idx],
-                             [self.status[i] for i in idx], self.iterations[idx],
-                             [self.solver[i] for i in idx], self.unloaded, self.wall_time,
-                             [self.messages[i] for i in idx])

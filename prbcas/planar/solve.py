@@ -1,8 +1,10 @@
 """The planar continuum model's entry points: :func:`solve_beam` (one wrench), :func:`solve_beams` (a set).
 
-Both solve the elastica of Eq. (3)/(9) as transcribed by :mod:`prbcas.planar.collocation`, Newton
-first and IPOPT as fallback (:mod:`prbcas.planar.solvers`); :func:`solve_beams` sweeps the load
-set in continuation order on an executor (:mod:`prbcas.planar.sweep`). The results are the containers of
+Both solve the elastica of Eq. (3)/(9) as transcribed by :mod:`prbcas.planar.collocation` with the
+planar physics of :mod:`prbcas.planar.solvers` down the core's one fallback ladder
+(:func:`prbcas.core.fallback.solve_load`: Newton first, IPOPT, continuation); :func:`solve_beams`
+sweeps the load set with the core's sweep driver (:func:`prbcas.core.sweep.run_sweep`) and the
+planar chunk solver of :mod:`prbcas.planar.sweep`. The results are the containers of
 :mod:`prbcas.planar.solution`.
 """
 
@@ -13,14 +15,17 @@ from dataclasses import replace
 
 import numpy as np
 
+from ..core.checks import check_chunk_size, check_guess, check_options
+from ..core.fallback import check_solver, solve_load
 from ..core.options import ContinuumOptions
+from ..core.sweep import run_sweep
 from .collocation import Mesh, discretise
 from .loads import LoadSet
 from .member import Beam
 from .newton import choose_compiled
 from .solution import BatchSolution, BeamSolution
-from .solvers import check_accepted, check_solver, check_wrench, solve_one, solvers_for, unloaded_outcome
-from .sweep import continuation_order, run_sweep
+from .solvers import check_accepted, check_wrench, solvers_for, unloaded_outcome
+from .sweep import continuation_order, sweep_plan
 
 __all__ = ["solve_beam", "solve_beams", "solution_for", "BeamSolution", "BatchSolution", "continuation_order"]
 
@@ -53,13 +58,11 @@ def solve_beam(beam: Beam, wrench, mesh: Mesh | None = None, solver: str = "newt
     col = discretise(beam, mesh)
     sv = solvers_for(col, options)
     z_unl = col.z_unloaded
-    z0 = z_unl if guess is None else np.asarray(guess, dtype=float).ravel()
-    if z0.shape != z_unl.shape:
-        raise ValueError(f"guess must have {z_unl.size} entries (the mesh's unknowns), got {z0.size}")
-    out = solve_one(sv, w, z0, z_unl, solver)
+    z0 = check_guess(guess, z_unl)
+    out = solve_load(sv, w, z0, z_unl, solver)  # the ladder, then the stability post-check
     Z, ok, status, used = out.z[None, :].copy(), np.array([out.success]), [out.status], [out.solver]
     messages = [out.message]
-    check_accepted(sv, Z, w[None, :], ok, status, messages, used)
+    check_accepted(sv, Z, w[None, :], ok, status, messages, used, stability=False)  # mesh resolution
     return BeamSolution(col, w, Z[0], bool(ok[0]), status[0], out.iterations, used[0], messages[0])
 
 
@@ -105,9 +108,7 @@ def solve_beams(beam: Beam, loads, mesh: Mesh | None = None, solver: str = "newt
     check_solver(solver)
     options = _check_options(options)
     if chunk_size is not None:
-        if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
-            raise ValueError(f"chunk_size must be an integer >= 1 (loads per chunk), got {chunk_size!r}")
-        options = replace(options, chunk_size=int(chunk_size))
+        options = replace(options, chunk_size=check_chunk_size(chunk_size))
     if compiled not in (None, True, False):
         raise ValueError(f"compiled must be True, False or None (auto), got {compiled!r}")
     t0 = time.perf_counter()
@@ -119,10 +120,9 @@ def solve_beams(beam: Beam, loads, mesh: Mesh | None = None, solver: str = "newt
     use_compiled = sv.engine.compiled_path is not None
     u = unloaded_outcome(sv)
     unloaded = BeamSolution(col, np.zeros(3), u.z, True, u.status, u.iterations, u.solver, u.message)
-    Z, success, status, messages, iterations, used = run_sweep(col, W, solver, options, executor, progress,
-                                                              use_compiled)
-    return BatchSolution(col, loads, Z, success, status, iterations, used, unloaded, time.perf_counter() - t0,
-                         messages)
+    res = run_sweep(sweep_plan(col, solver, options, use_compiled), W, executor, progress)
+    return BatchSolution(col, loads, res.Z, res.success, res.status, res.iterations, res.solver, unloaded,
+                         time.perf_counter() - t0, res.messages)
 
 
 def solution_for(beam: Beam, loads=None, solution: BatchSolution | None = None,
@@ -149,8 +149,4 @@ def solution_for(beam: Beam, loads=None, solution: BatchSolution | None = None,
 
 
 def _check_options(options) -> ContinuumOptions:
-    if options is None:
-        return ContinuumOptions()
-    if not isinstance(options, ContinuumOptions):
-        raise ValueError(f"options must be a prbcas.ContinuumOptions, got {type(options).__name__}")
-    return options
+    return check_options(options, ContinuumOptions, "prbcas.ContinuumOptions")

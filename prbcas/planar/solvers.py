@@ -1,4 +1,4 @@
-"""Solving the discretised elastica for one load: Newton, IPOPT, their fallback policy, acceptance.
+"""Solving the discretised planar elastica for one load: Newton, IPOPT, acceptance, stability.
 
 Two solvers share the discrete equations of :mod:`prbcas.planar.collocation` (Eq. 3/9 by direct
 collocation, energy form):
@@ -7,35 +7,43 @@ collocation, energy form):
 * **IPOPT** (``casadi.nlpsol``) minimising Π_h(z; w): the canonical solver and the fallback. Being a
   minimiser with inertia correction it prefers stable equilibria.
 
-A load that neither solves from its guess is ramped from the unloaded state by the one load
-continuation of :mod:`prbcas.core.continuation`. Every solution is accepted by one test
-(:meth:`Solvers.accepted`: finite, and ‖∇Π_h‖∞ relative to the problem's one residual scale
-:meth:`~prbcas.planar.collocation.Collocation.residual_scale` within ``residual_tol``), whatever
-the solver said, and then checked a posteriori (:func:`check_accepted`: the mesh resolves it, and
-the equilibrium is stable). Outcomes are :class:`prbcas.core.status.Status` members.
+The order in which they are tried (the fallback ladder, then load continuation) is the core's one
+ladder, :mod:`prbcas.core.fallback`; this module gives it the planar physics (:class:`Solvers`).
+Every solution is accepted by one test (:meth:`Solvers.accepted`: finite, and ‖∇Π_h‖∞ relative to
+the problem's one residual scale :meth:`~prbcas.planar.collocation.Collocation.residual_scale` within
+``residual_tol``), whatever the solver said, and then checked a posteriori: the equilibrium must be
+stable (:meth:`Solvers.post_check`) and the mesh must resolve it (:func:`check_accepted`). Outcomes
+are :class:`prbcas.Status` members.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import casadi as ca
 import numpy as np
 
-from ..core.continuation import Ramp, follow
+from ..core.checks import check_wrench as _check_wrench
+from ..core.fallback import SOLVER_CHOICES, Attempt, ContinuationPolicy, Outcome, check_solver, solve_load
 from ..core.options import ContinuumOptions
 from ..core.status import Status
 from .collocation import Collocation
 from .newton import NewtonEngine
 
-SOLVER_CHOICES = ("newton", "ipopt")
+__all__ = ["Solvers", "solvers_for", "Outcome", "SOLVER_CHOICES", "check_solver", "check_wrench",
+           "unloaded_outcome", "check_accepted", "stabilise", "PLANAR_CONTINUATION"]
+
+#: Planar load continuation: the default :class:`prbcas.core.continuation.Ramp`, Newton at each
+#: step and IPOPT from the last solution on the path where Newton fails.
+PLANAR_CONTINUATION = ContinuationPolicy(solvers=("newton", "ipopt"), retry_from="solution")
 
 
 class Solvers:
-    """Newton and IPOPT Functions of one collocation and one set of options, built once.
+    """Newton and IPOPT Functions of one collocation and one set of options, built once: the planar
+    physics of the core's fallback ladder (:class:`prbcas.core.fallback.KindSolvers`).
 
     Obtain it with :func:`solvers_for`, which caches it on the collocation under its options.
     """
+
+    continuation = PLANAR_CONTINUATION
 
     def __init__(self, col: Collocation, options: ContinuumOptions):
         self.col, self.options = col, options
@@ -80,16 +88,20 @@ class Solvers:
         status = Status.MAX_ITERATIONS if iterations >= self.options.newton.max_iter else Status.RESIDUAL_TOO_LARGE
         return status, f"newton: {status.value} (relative residual {residual:.3g})"
 
-    def run_newton(self, z0, w):
-        """Newton from ``z0``: (z, ok, status, message, iterations); ok is the residual check."""
+    def run(self, solver: str, z0, w, memo: dict | None = None) -> Attempt:
+        """``solver`` from ``z0`` under ``w`` (``memo`` is unused: the batch engine keeps no state)."""
+        return self.run_newton(z0, w) if solver == "newton" else self.run_ipopt(z0, w)
+
+    def run_newton(self, z0, w) -> Attempt:
+        """Newton from ``z0``, judged by the residual check."""
         w = np.asarray(w, dtype=float)
         z, it, res = self.engine.solve(np.asarray(z0, dtype=float), w)
         if self.residual_ok(z, w):
-            return z, True, Status.SUCCESS, "newton", it
-        return (z, False, *self.newton_failure(it, res), it)
+            return Attempt(z, True, Status.SUCCESS, "newton", it)
+        return Attempt(z, False, *self.newton_failure(it, res), it)
 
-    def run_ipopt(self, z0, w):
-        """IPOPT from ``z0``: (z, ok, status, message, iterations); ok is the residual check."""
+    def run_ipopt(self, z0, w) -> Attempt:
+        """IPOPT from ``z0``, judged by the residual check (not by IPOPT's own word)."""
         w = np.asarray(w, dtype=float)
         sol = self.ipopt(x0=z0, p=w)
         z = np.asarray(sol["x"]).ravel()
@@ -97,10 +109,18 @@ class Solvers:
         raw = str(st.get("return_status", "unknown"))
         it = int(st.get("iter_count", 0))
         if self.residual_ok(z, w):
-            return z, True, Status.SUCCESS, f"ipopt: {raw}", it
+            return Attempt(z, True, Status.SUCCESS, f"ipopt: {raw}", it)
         status = Status.from_ipopt(raw)
         status = Status.RESIDUAL_TOO_LARGE if status.ok or status is Status.ACCEPTABLE else status
-        return z, False, status, f"ipopt: {raw} (relative residual {self.residual(z, w):.3g})", it
+        return Attempt(z, False, status, f"ipopt: {raw} (relative residual {self.residual(z, w):.3g})", it)
+
+    def post_check(self, out: Outcome, w) -> Outcome:
+        """Stability of an accepted load: ``out``, or :func:`stabilise` where ∇²Π_h is not positive
+        definite (Newton converges to whatever stationary point is near: beyond buckling, a saddle)."""
+        w = np.asarray(w, dtype=float)
+        if self.col.unstable(out.z[None], w[None])[0]:
+            return stabilise(self, w)
+        return out
 
 
 def solvers_for(col: Collocation, options: ContinuumOptions | None = None) -> Solvers:
@@ -109,91 +129,17 @@ def solvers_for(col: Collocation, options: ContinuumOptions | None = None) -> So
     return col.cached(("solvers", options), lambda: Solvers(col, options))
 
 
-@dataclass
-class Outcome:
-    """One load's result: the collocation unknowns (nodal θ for the elastica; the rod's for
-    :mod:`prbcas.spatial`), whether accepted, its Status and message, work spent, solver."""
-
-    z: np.ndarray
-    success: bool
-    status: Status
-    message: str
-    iterations: int
-    solver: str
-
-
-def check_solver(solver: str) -> str:
-    """``solver`` if it is one of :data:`SOLVER_CHOICES`, else ValueError."""
-    if solver not in SOLVER_CHOICES:
-        raise ValueError(f"solver must be one of {SOLVER_CHOICES}, got {solver!r}")
-    return solver
-
-
 def check_wrench(wrench) -> np.ndarray:
     """A finite planar tip wrench [fx, fy, m] as a float array, else ValueError."""
-    try:
-        w = np.asarray(wrench, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError("wrench must be three numbers [fx, fy, m] (N, N, N·mm)") from None
-    if w.shape != (3,):
-        raise ValueError(f"wrench must be three numbers [fx, fy, m] (N, N, N·mm), got shape {w.shape}")
-    if not np.isfinite(w).all():
-        raise ValueError(f"wrench must be finite, got {w.tolist()}")
-    return w
-
-
-def solve_one(sv: Solvers, w: np.ndarray, guess: np.ndarray, z_unloaded: np.ndarray, solver: str) -> Outcome:
-    """Solve one load: the chosen solver from ``guess``, then :func:`rescue`."""
-    first = sv.run_newton if solver == "newton" else sv.run_ipopt
-    z, ok, status, message, it = first(guess, w)
-    if ok:
-        return Outcome(z, True, status, message, it, solver)
-    return rescue(sv, w, guess, z_unloaded, solver, message, it)
-
-
-def rescue(sv: Solvers, w, guess, z_unloaded, solver: str, why: str, total_it: int) -> Outcome:
-    """After the first solver failed from ``guess``: it again from the unloaded shape, the other
-    solver from ``guess``, then load continuation (:func:`prbcas.core.continuation.follow`)."""
-    first, second = (sv.run_newton, sv.run_ipopt) if solver == "newton" else (sv.run_ipopt, sv.run_newton)
-    names = ("newton", "ipopt") if solver == "newton" else ("ipopt", "newton")
-    if guess is not z_unloaded:
-        z, ok, status, message, it = first(z_unloaded, w)
-        total_it += it
-        if ok:
-            return Outcome(z, True, status, message, total_it, names[0])
-        why = message
-    z, ok, status, message2, it = second(guess, w)
-    total_it += it
-    if ok:
-        return Outcome(z, True, status, message2, total_it, names[1])
-    return continuation(sv, w, z_unloaded, total_it, f"{why}; {message2}")
-
-
-def continuation(sv: Solvers, w: np.ndarray, z0: np.ndarray, iterations: int, why: str) -> Outcome:
-    """Ramp λ·w from the unloaded state: Newton at each step, IPOPT from the last solution if it fails."""
-
-    def step(guess, z, w_lam):
-        zt, ok, _, _, it = sv.run_newton(guess, w_lam)
-        if not ok:
-            zt, ok, _, _, it2 = sv.run_ipopt(z, w_lam)
-            it += it2
-        return zt, ok, it
-
-    path = follow(step, w, z0, Ramp())
-    iterations += path.iterations
-    if not path.reached:
-        return Outcome(z0 * np.nan, False, Status.CONTINUATION_STALLED,
-                       f"continuation stalled at lambda={path.lam:.4g} after {path.steps} steps ({why})",
-                       iterations, "continuation")
-    return Outcome(path.z, True, Status.SUCCESS_BY_CONTINUATION, f"continuation in {path.steps} steps",
-                   iterations, "continuation")
+    return _check_wrench(wrench, ("fx", "fy", "m"), "(N, N, N·mm)")
 
 
 def unloaded_outcome(sv: Solvers) -> Outcome:
     """The solution for w = 0 (Algorithm 2, step 3), solved once per (collocation, options)."""
 
     def build():
-        out = solve_one(sv, np.zeros(3), sv.col.z_unloaded, sv.col.z_unloaded, "newton")
+        z0 = sv.col.z_unloaded
+        out = solve_load(sv, np.zeros(3), z0, z0, "newton")
         if not out.success:
             raise RuntimeError(f"the unloaded shape could not be solved: {out.status.value} ({out.message})")
         return out
@@ -207,11 +153,8 @@ def check_accepted(sv: Solvers, Z, W, success, status, messages, used, stability
 
     * The mesh must resolve the deformation (:meth:`Collocation.resolution_gap` <=
       ``resolution_tol``·S); otherwise the load fails as :attr:`Status.MESH_TOO_COARSE`.
-    * The equilibrium must be stable (∇²Π_h positive definite, :meth:`Collocation.unstable`).
-      Newton converges to whatever stationary point is near (beyond buckling, a saddle); such a load
-      is re-solved by IPOPT, a minimiser (:func:`stabilise`), and fails as :attr:`Status.UNSTABLE`
-      if no stable equilibrium is found. ``stability=False`` skips this check, for callers that
-      made it already (the sweep checks each load before it seeds the next).
+    * With ``stability``, the equilibrium must be stable (:meth:`Solvers.post_check`), for callers
+      that have not checked it already (the sweep checks each load before it seeds the next).
 
     ``gap`` (one per row of Z, NaN where unknown) is the resolution gap where already computed (the
     Newton engine reports it); the other converged rows get :meth:`Collocation.resolution_gap`.
@@ -254,9 +197,11 @@ def stabilise(sv: Solvers, w) -> Outcome:
     stable equilibrium either.
     """
     w = np.asarray(w, dtype=float)
-    z, ok, _, message, it = sv.run_ipopt(unloaded_outcome(sv).z, w)
-    if ok and not sv.col.unstable(z[None], w[None])[0]:
-        return Outcome(z, True, Status.SUCCESS_STABILISED,
-                       f"stable equilibrium by IPOPT ({message}); Newton had found an unstable one", it, "ipopt")
-    return Outcome(np.full_like(z, np.nan), False, Status.UNSTABLE,
-                   "only an unstable equilibrium was found (energy Hessian not positive definite)", it, "ipopt")
+    a = sv.run_ipopt(unloaded_outcome(sv).z, w)
+    if a.ok and not sv.col.unstable(a.z[None], w[None])[0]:
+        return Outcome(a.z, True, Status.SUCCESS_STABILISED,
+                       f"stable equilibrium by IPOPT ({a.message}); Newton had found an unstable one", a.iterations,
+                       "ipopt")
+    return Outcome(np.full_like(a.z, np.nan), False, Status.UNSTABLE,
+                   "only an unstable equilibrium was found (energy Hessian not positive definite)", a.iterations,
+                   "ipopt")

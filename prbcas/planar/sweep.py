@@ -1,25 +1,24 @@
-"""Sweeps over a load set: continuation order, chunks, executors.
+"""The planar kind's part of a load sweep: its continuation order and its warm-started chunk solver.
 
-:func:`run_sweep` puts the loads in :func:`continuation_order` (a serpentine through the load grid,
-so that each load warm-starts from a near neighbour), cuts them into chunks of consecutive loads,
-each starting from the unloaded solution, and runs the chunks on an executor
-(:mod:`prbcas.core.executors`): serially by default, or on local processes or a Dask cluster, with
-identical results, since a chunk's result does not depend on where it runs.
+The core's sweep driver (:func:`prbcas.core.sweep.run_sweep`) puts the loads in
+:func:`continuation_order` (a serpentine through the load grid, so that each load warm-starts from a
+near neighbour), cuts them into chunks of consecutive loads, each starting from the unloaded
+solution, and runs the chunks on an executor; :func:`sweep_plan` tells it how a planar chunk is
+solved (:func:`solve_chunk`) here and in a worker process (:func:`solve_chunk_task`).
 """
 
 from __future__ import annotations
 
-import pickle
-
 import numpy as np
 
-from ..core.executors import resolve_executor, worker_lock, worker_object
+from ..core.executors import worker_lock, worker_object
+from ..core.fallback import rescue, solve_load
 from ..core.options import ContinuumOptions
 from ..core.status import Status
-from .collocation import Collocation, Mesh, discretise
-from .member import Beam
+from ..core.sweep import ChunkResult, SweepPlan
+from .collocation import Collocation, discretise
 from .newton import choose_compiled
-from .solvers import check_accepted, rescue, solve_one, solvers_for, stabilise, unloaded_outcome
+from .solvers import check_accepted, solvers_for, stabilise, unloaded_outcome
 
 
 def continuation_order(wrenches: np.ndarray) -> np.ndarray:
@@ -50,35 +49,26 @@ def continuation_order(wrenches: np.ndarray) -> np.ndarray:
     return np.lexsort((c_s, b_s, a))
 
 
-def solve_chunk(col: Collocation, W: np.ndarray, solver: str, options: ContinuumOptions, tick=None):
+def solve_chunk(col: Collocation, W: np.ndarray, solver: str, options: ContinuumOptions, tick=None) -> ChunkResult:
     """Solve consecutive loads W (m×3, in continuation order), each from the previous converged one.
 
     The first load starts from the unloaded solution. With Newton, blocks of loads go through one
     CasADi sweep (:meth:`prbcas.planar.newton.NewtonEngine.sweep`), each load from the secant prediction
     along the two loads solved before it; the sweep's results are accepted up to the first load
-    whose residual check fails, which is rescued (:func:`prbcas.planar.solvers.rescue`: Newton
-    from the unloaded shape, IPOPT, continuation) before the next block starts from it (without
-    prediction). With IPOPT first, each load goes through ``solve_one`` from the previous converged
-    load. Every solution is checked for stability *before* it seeds the next load: an unstable one
-    (a saddle, beyond buckling) is re-solved by :func:`prbcas.planar.solvers.stabilise`, so the
-    sweep never continues along an unstable branch. The mesh-resolution check
+    whose residual check fails, which goes down the rest of the core's fallback ladder
+    (:func:`prbcas.core.fallback.rescue`: Newton from the unloaded shape, IPOPT, continuation) before
+    the next block starts from it (without prediction). With IPOPT first, each load goes through the
+    whole ladder (:func:`prbcas.core.fallback.solve_load`) from the previous converged load. Every
+    solution is checked for stability *before* it seeds the next load: an unstable one (a saddle,
+    beyond buckling) is re-solved by :func:`prbcas.planar.solvers.stabilise`, so the sweep never
+    continues along an unstable branch. The mesh-resolution check
     (:func:`prbcas.planar.solvers.check_accepted`) follows.
-
-    Returns
-    -------
-    Z (m×n, NaN rows on failure), success (m,), status (list of Status), messages (list of str),
-    iterations (m,), solver (list)
     """
     sv = solvers_for(col, options)
     z_unl = unloaded_outcome(sv).z
     block = options.newton.block
     m = W.shape[0]
-    Z = np.full((m, col.n_unknowns), np.nan)
-    success = np.zeros(m, dtype=bool)
-    status = [Status.SUCCESS] * m
-    messages = [""] * m
-    iterations = np.zeros(m, dtype=int)
-    used = [""] * m
+    res = ChunkResult.empty(m, col.n_unknowns)
     gap = np.full(m, np.nan)  # the engine's resolution gaps of the loads it solved (check_accepted)
     guess, guess_w, prev = z_unl, np.zeros(3), None  # prev: the solved (z, w) before guess, if adjacent
     i = 0
@@ -87,27 +77,19 @@ def solve_chunk(col: Collocation, W: np.ndarray, solver: str, options: Continuum
             hist = None if prev is None else (guess_w, prev[0], prev[1])
             Wb = W[i:i + block]
             Zb, It, R, Cb, Gb = sv.engine.sweep(guess, Wb, hist)
-            ok = sv.accepted(Zb, Wb, R)
-            j = int(np.argmin(ok)) if not ok.all() else ok.size
-            # A saddle must not seed the next loads: the block is accepted up to its first unstable
-            # load, which is stabilised (IPOPT) before the sweep goes on from it.
-            saddle = False
-            if j:
-                unstable = col.unstable(Zb[:j], Wb[:j], compression=Cb[:j])
-                if unstable.any():
-                    j, saddle = int(np.argmax(unstable)), True
-            Z[i:i + j], success[i:i + j], iterations[i:i + j] = Zb[:j], True, It[:j]
+            j, saddle = _accepted_prefix(sv, Zb, Wb, R, Cb)
+            res.Z[i:i + j], res.success[i:i + j], res.iterations[i:i + j] = Zb[:j], True, It[:j]
             gap[i:i + j] = Gb[:j]
-            status[i:i + j] = [Status.SUCCESS] * j
-            messages[i:i + j] = ["newton"] * j
-            used[i:i + j] = ["newton"] * j
+            res.status[i:i + j] = [Status.SUCCESS] * j
+            res.messages[i:i + j] = ["newton"] * j
+            res.solver[i:i + j] = ["newton"] * j
             if j:
                 prev = (Zb[j - 2], W[i + j - 2]) if j >= 2 else (guess, guess_w)
                 guess, guess_w = Zb[j - 1], W[i + j - 1]
             i += j
             if tick is not None and j:
                 tick(j)
-            if j == ok.size:
+            if j == len(Wb):
                 continue
             if saddle:
                 out = stabilise(sv, W[i])
@@ -115,30 +97,37 @@ def solve_chunk(col: Collocation, W: np.ndarray, solver: str, options: Continuum
             else:
                 _, why = sv.newton_failure(int(It[j]), float(R[j]))
                 out = rescue(sv, W[i], guess, z_unl, "newton", why, int(It[j]))
+                out = sv.post_check(out, W[i]) if out.success else out
         else:
-            out = solve_one(sv, W[i], guess, z_unl, solver)
-        if out.success and col.unstable(out.z[None], W[i][None])[0]:
-            out = stabilise(sv, W[i])
-        success[i], status[i], iterations[i], used[i] = out.success, out.status, out.iterations, out.solver
-        messages[i] = out.message
-        if out.success:
-            Z[i] = out.z
-            guess, guess_w = Z[i], W[i]
-        else:
-            guess, guess_w = z_unl, np.zeros(3)
+            out = solve_load(sv, W[i], guess, z_unl, solver)
+        res.put(i, out)
+        guess, guess_w = (out.z, W[i]) if out.success else (z_unl, np.zeros(3))
         prev = None
         i += 1
         if tick is not None:
             tick(1)
-    check_accepted(sv, Z, W, success, status, messages, used, stability=False, gap=gap)
-    return Z, success, status, messages, iterations, used
+    check_accepted(sv, res.Z, W, res.success, res.status, res.messages, res.solver, stability=False, gap=gap)
+    return res
 
 
-def solve_chunk_task(task: tuple):
+def _accepted_prefix(sv, Zb, Wb, R, Cb) -> tuple[int, bool]:
+    """How many leading loads of a Newton block are accepted and stable, and whether the block stops
+    at a saddle: a saddle must not seed the next loads, so the block is accepted up to its first
+    unstable load, which is stabilised (IPOPT) before the sweep goes on from it."""
+    ok = sv.accepted(Zb, Wb, R)
+    j = int(np.argmin(ok)) if not ok.all() else ok.size
+    if j:
+        unstable = sv.col.unstable(Zb[:j], Wb[:j], compression=Cb[:j])
+        if unstable.any():
+            return int(np.argmax(unstable)), True
+    return j, False
+
+
+def solve_chunk_task(task: tuple) -> ChunkResult:
     """Solve one chunk in a worker process: ``task = (beam, mesh, W, solver, compiled, options)``.
 
-    Returns what :func:`solve_chunk` returns in the calling process. The worker keeps the beams it
-    has seen (:func:`prbcas.core.executors.worker_object`), so the CasADi Functions are built once.
+    The worker keeps the beams it has seen (:func:`prbcas.core.executors.worker_object`), so the
+    CasADi Functions are built once.
     """
     beam, mesh, W, solver, compiled, options = task
     with worker_lock():
@@ -148,55 +137,11 @@ def solve_chunk_task(task: tuple):
         return solve_chunk(col, np.asarray(W, dtype=float), solver, options)
 
 
-def run_sweep(col: Collocation, W: np.ndarray, solver: str, options: ContinuumOptions, executor=None,
-              progress: bool = False, compiled: bool = False):
-    """Solve every load of W (N×3) by chunks of the continuation order, on ``executor``.
-
-    Returns
-    -------
-    Z (N×n), success (N,), status (list of Status), messages (list), iterations (N,), solver (list),
-    all in the order of W.
-    """
-    N = W.shape[0]
-    order = continuation_order(W)
-    chunk = options.chunk_size
-    pieces = [order[a:a + chunk] for a in range(0, N, chunk)]
-    ex, owned = resolve_executor(executor)
-    try:
-        if ex is None:
-            bar = None
-            if progress:
-                from tqdm import tqdm
-
-                bar = tqdm(total=N, desc="continuum", unit="load", leave=False)
-            results = [solve_chunk(col, W[idx], solver, options, None if bar is None else bar.update)
-                       for idx in pieces]
-            if bar is not None:
-                bar.close()
-        else:
-            results = _run_chunks(ex, col.beam, col.mesh, [W[idx] for idx in pieces], solver, compiled, options)
-    finally:
-        if owned:
-            ex.close()
-    Z = np.full((N, col.n_unknowns), np.nan)
-    success = np.zeros(N, dtype=bool)
-    status = [Status.SUCCESS] * N
-    messages = [""] * N
-    iterations = np.zeros(N, dtype=int)
-    used = [""] * N
-    for idx, (Zc, sc, stc, mc, itc, uc) in zip(pieces, results):
-        Z[idx], success[idx], iterations[idx] = Zc, sc, itc
-        for k, q in enumerate(idx):
-            status[q], messages[q], used[q] = stc[k], mc[k], uc[k]
-    return Z, success, status, messages, iterations, used
-
-
-def _run_chunks(executor, beam: Beam, mesh: Mesh, chunks, solver: str, compiled: bool, options):
-    """Solve the chunks of wrenches on ``executor``; a list of per-chunk results, in order."""
-    try:
-        pickle.dumps(beam)
-    except Exception as exc:
-        raise ValueError(f"the beam cannot be sent to worker processes ({exc}); give EI and curvature as "
-                         "numbers, expression strings or module-level functions") from None
-    tasks = [(beam, mesh, np.asarray(W), solver, compiled, options) for W in chunks]
-    return executor.map(solve_chunk_task, tasks)
+def sweep_plan(col: Collocation, solver: str, options: ContinuumOptions, compiled: bool = False) -> SweepPlan:
+    """The planar kind's :class:`prbcas.core.sweep.SweepPlan` for ``col`` (``compiled``: workers run
+    the Newton engine as compiled C, as this process does)."""
+    return SweepPlan(member=col.beam, member_name="beam", n_unknowns=col.n_unknowns, order=continuation_order,
+                     chunk_size=options.chunk_size,
+                     local=lambda W, tick: solve_chunk(col, W, solver, options, tick),
+                     task=solve_chunk_task,
+                     task_args=lambda W: (col.beam, col.mesh, np.asarray(W), solver, compiled, options))

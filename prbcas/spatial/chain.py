@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import functools
 import json
+import warnings
 
 import casadi as ca
 import numpy as np
@@ -125,10 +126,16 @@ def _array(values, shape, name, positive=False):
 class SpatialEquilibrium:
     """Chain equilibria under tip wrenches (arrays over loads, or single values for one wrench).
 
+    The attributes are named as :class:`prbcas.Equilibrium`'s (the planar chain's) for the same things.
+
     Attributes
     ----------
-    q : ndarray (N, n, 3)
-        Joint rotation vectors solving K(φ − φ0) = J(φ)ᵀw.
+    phi : ndarray (N, n, 3)
+        Joint coordinates (rotation vectors) solving K(φ − φ0) = J(φ)ᵀw. (``q`` is the deprecated
+        name of the previous release.)
+    energy : ndarray (N,)
+        The potential ½ Σ k (φ − φ0)² − F·p̂ (N·mm) where the load is a pure force; NaN where it has
+        a moment (a dead moment in 3D has no potential).
     tip_position : ndarray (N, 3)
     tip_rotation : ndarray (N, 3, 3)
     success : ndarray of bool
@@ -144,15 +151,24 @@ class SpatialEquilibrium:
         Per-load detail. For one wrench, ``status`` is one member and the detail is ``message``.
     """
 
-    def __init__(self, q, tip_position, tip_rotation, success, stable, residual, status, messages, single):
+    def __init__(self, phi, tip_position, tip_rotation, success, stable, residual, status, messages, single,
+                 energy=None):
         take = (lambda a: a[0]) if single else (lambda a: a)
-        self.q, self.tip_position, self.tip_rotation = take(q), take(tip_position), take(tip_rotation)
+        self.phi, self.tip_position, self.tip_rotation = take(phi), take(tip_position), take(tip_rotation)
         self.success, self.stable, self.residual = take(success), take(stable), take(residual)
         self.status = take(status)
+        self.energy = take(np.full(len(status), np.nan) if energy is None else energy)
         if single:
             self.message = messages[0]
         else:
             self.messages = messages
+
+    @property
+    def q(self) -> np.ndarray:
+        """Deprecated name of :attr:`phi`."""
+        warnings.warn("SpatialEquilibrium.q is deprecated; use .phi (the name the planar Equilibrium uses)",
+                      DeprecationWarning, stacklevel=2)
+        return self.phi
 
     def __repr__(self):
         return f"SpatialEquilibrium(success={self.success}, stable={self.stable}, status={self.status!r})"
@@ -333,7 +349,14 @@ class SpatialPRBModel:
             if status[i] is Status.UNSTABLE:
                 messages[i] += "; the tangent stiffness has an eigenvalue with a non-positive real part"
         p, R = self.tip(Q.reshape(N, self.dof, 3)) if N > 1 else tuple(a[None] for a in self.tip(Q[0]))
-        return SpatialEquilibrium(Q.reshape(N, self.dof, 3), p, R, ok, stable, res, status, messages, single)
+        energy = self._energy(Q, W, p)
+        return SpatialEquilibrium(Q.reshape(N, self.dof, 3), p, R, ok, stable, res, status, messages, single, energy)
+
+    def _energy(self, Q, W, P) -> np.ndarray:
+        """½ Σ k (φ − φ0)² − F·p̂ per load (N·mm); NaN where the load has a moment (no potential)."""
+        dq = Q - self.phi0.ravel()[None]
+        V = 0.5 * np.sum(self.stiffness.ravel()[None] * dq * dq, axis=1) - np.sum(W[:, :3] * P, axis=1)
+        return np.where(np.any(W[:, 3:] != 0, axis=1), np.nan, V)
 
     def _continuation(self, w, options: ChainOptions):
         """(φ, steps) reached by ramping λ·w from φ0 (:func:`prbcas.core.continuation.follow`); φ None if stalled."""

@@ -31,7 +31,7 @@ import numpy as np
 from numpy.polynomial import legendre as npleg
 
 from ..core.caching import DerivedCache
-from ..planar.collocation import Mesh
+from ..core.mesh import Mesh
 from .member import Rod
 from .rotations import BASE_QUATERNION, quat_times_pure, quat_to_matrix
 

@@ -28,8 +28,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..planar.collocation import Mesh
-from ..planar.fit.joints import MAX_DOF
+from ..core.limits import MAX_DOF
+from ..core.mesh import Mesh
 from .chain import SpatialPRBModel
 from .loads import SpatialLoadSet
 from .member import Rod

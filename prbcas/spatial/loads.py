@@ -12,7 +12,9 @@ import numbers
 
 import numpy as np
 
-from ..planar.loads import MAX_LOADS, LoadSet, value_range, wrench_rows
+from ..core.checks import check_load_count, value_range, wrench_rows
+from ..core.limits import MAX_LOADS
+from ..planar.loads import LoadSet
 
 COLUMNS = ("fx", "fy", "fz", "mx", "my", "mz")
 
@@ -88,9 +90,7 @@ class SpatialLoadSet:
     def grid(cls, fx=0.0, fy=0.0, fz=0.0, mx=0.0, my=0.0, mz=0.0) -> SpatialLoadSet:
         """Cartesian grid; each component a number or an inclusive (start, stop, count) triple."""
         axes = [value_range(v, k) for k, v in zip(COLUMNS, (fx, fy, fz, mx, my, mz))]
-        total = math.prod(a.size for a in axes)
-        if total > MAX_LOADS:
-            raise ValueError(f"SpatialLoadSet.grid would make {total} loads; at most {MAX_LOADS} allowed")
+        check_load_count("SpatialLoadSet.grid", *axes)
         mesh = np.meshgrid(*axes, indexing="ij")
         return cls(np.column_stack([m.ravel() for m in mesh]))
 

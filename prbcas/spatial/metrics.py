@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..planar.collocation import Mesh
+from ..core.mesh import Mesh
 from .chain import SpatialPRBModel
 from .fit import chain_configuration, solution_for
 from .member import Rod
@@ -86,5 +86,5 @@ def evaluate(model: SpatialPRBModel, rod: Rod, loads=None, solution: RodBatchSol
     }
     if details:
         out["per_load"] = {"wrench": W, "tip": tips, "prb_tip": p_hat, "equilibrium_ok": ok,
-                           "wrench_estimate": w_hat, "q_ik": phi_ik, "q_eq": np.asarray(eq.q)}
+                           "wrench_estimate": w_hat, "q_ik": phi_ik, "q_eq": np.asarray(eq.phi)}
     return out

@@ -1,17 +1,18 @@
 """The spatial rod's entry points: one tip wrench (:func:`solve_rod`) or a load set (:func:`solve_rods`).
 
 Both solve the Kirchhoff rod's collocation equations G(z; w) = 0 (:mod:`prbcas.spatial.collocation`:
-p′ = d3, q′ = ½ q ⊗ (0, u), m = R K (u − u0) = M + (p(S) − p) × F) by the Newton / IPOPT /
-continuation policy of :mod:`prbcas.spatial.solvers`, with the options of a
-:class:`prbcas.core.options.RodOptions`.
+p′ = d3, q′ = ½ q ⊗ (0, u), m = R K (u − u0) = M + (p(S) − p) × F) with the spatial physics of
+:mod:`prbcas.spatial.solvers` down the core's one fallback ladder
+(:func:`prbcas.core.fallback.solve_load`), with the options of a :class:`prbcas.spatial.RodOptions`.
 
-A load set is swept in :func:`continuation_order`, cut into chunks that each start from the unloaded
-solution (so the result does not depend on the executor the chunks run on); within a chunk each
+A load set goes through the core's sweep driver (:func:`prbcas.core.sweep.run_sweep`): swept in
+:func:`continuation_order`, cut into chunks that each start from the unloaded solution (so the
+result does not depend on the executor the chunks run on); within a chunk each
 load starts from the **secant prediction** along the two loads solved before it,
 z1 + γ (z1 − z2) with γ the projection of the wrench step w − w1 on the previous step w1 − w2
 (forces scaled by S to moment units, γ clipped to [0, 2]), as the planar engine of
 :mod:`prbcas.planar.newton` does; if Newton fails from the prediction it is tried from the
-previous solution itself before the fallbacks of :func:`prbcas.spatial.solvers.solve_one`.
+previous solution itself before the rest of the ladder.
 """
 
 from __future__ import annotations
@@ -20,23 +21,28 @@ import time
 
 import numpy as np
 
-from ..core.executors import resolve_executor, worker_lock, worker_object
+from ..core.checks import check_chunk_size, check_guess, check_options
+from ..core.executors import worker_lock, worker_object
+from ..core.fallback import check_solver, solve_load
+from ..core.mesh import Mesh
 from ..core.options import RodOptions
 from ..core.status import Status
-from ..planar.collocation import Mesh
+from ..core.sweep import ChunkResult, SweepPlan, run_sweep
 from .collocation import RodCollocation, discretise_rod
 from .loads import SpatialLoadSet
 from .member import Rod
 from .solution import RodBatchSolution, RodSolution
-from .solvers import check_solver, check_wrench, solve_one, solvers_for, unloaded_outcome
+from .solvers import check_wrench, solvers_for, unloaded_outcome
 
 
 def _check_options(options) -> RodOptions:
-    if options is None:
-        return RodOptions()
-    if not isinstance(options, RodOptions):
-        raise ValueError(f"options must be a prbcas.core.options.RodOptions, got {type(options).__name__}")
-    return options
+    return check_options(options, RodOptions, "prbcas.spatial.RodOptions")
+
+
+def _check_rod(rod) -> Rod:
+    if not isinstance(rod, Rod):
+        raise ValueError(f"rod must be a prbcas.spatial.Rod, got {type(rod).__name__}")
+    return rod
 
 
 def solve_rod(rod: Rod, wrench, mesh: Mesh | None = None, solver: str = "ipopt", guess=None,
@@ -63,18 +69,15 @@ def solve_rod(rod: Rod, wrench, mesh: Mesh | None = None, solver: str = "ipopt",
     RodSolution
         ``status`` a :class:`prbcas.core.status.Status`, the detail in ``message``.
     """
-    if not isinstance(rod, Rod):
-        raise ValueError(f"rod must be a prbcas.spatial.Rod, got {type(rod).__name__}")
+    _check_rod(rod)
     w = check_wrench(wrench)
     check_solver(solver)
     options = _check_options(options)
     col = discretise_rod(rod, mesh)
     sv = solvers_for(col, options)
     z_unl = unloaded_outcome(sv).z
-    z0 = z_unl if guess is None else np.asarray(guess, dtype=float).ravel()
-    if z0.shape != z_unl.shape:
-        raise ValueError(f"guess must have {z_unl.size} entries (the mesh's unknowns), got {z0.size}")
-    out = solve_one(sv, w, z0, z_unl, solver)
+    z0 = check_guess(guess, z_unl)
+    out = solve_load(sv, w, z0, z_unl, solver)  # the ladder, then the resolution post-check
     return RodSolution(col, w, out.z, out.success, out.status, out.iterations, out.solver, out.message)
 
 
@@ -112,41 +115,35 @@ def secant_factor(w, w1, w2, S: float) -> float:
     return min(max(float(d1 @ d0) / den, 0.0), 2.0) if den > 0 else 0.0
 
 
-def solve_chunk(col: RodCollocation, W: np.ndarray, solver: str, options: RodOptions):
+def solve_chunk(col: RodCollocation, W: np.ndarray, solver: str, options: RodOptions, tick=None) -> ChunkResult:
     """Consecutive loads W (m×6, in continuation order), each from the (predicted) previous solution.
 
-    The first load starts from the unloaded solution, and so does the load after a failure.
-
-    Returns
-    -------
-    Z (m×n, NaN rows on failure), success (m,), status (list of Status), messages (list of str),
-    iterations (m,), solver (list of str)
+    The first load starts from the unloaded solution, and so does the load after a failure. Each load
+    goes down the core's ladder (:func:`prbcas.core.fallback.solve_load`) from the secant prediction,
+    with the unpredicted previous solution as its second start.
     """
     sv = solvers_for(col, options)
     z_unl = unloaded_outcome(sv).z
     S = col.rod.length
     m = W.shape[0]
-    Z = np.full((m, col.n_unknowns), np.nan)
-    success = np.zeros(m, dtype=bool)
-    status, messages, used = [Status.SUCCESS] * m, [""] * m, [""] * m
-    iterations = np.zeros(m, dtype=int)
+    res = ChunkResult.empty(m, col.n_unknowns)
     memo: dict = {}  # Newton's kept factorisation, per chunk, so results do not depend on the executor
     z1, w1, prev = z_unl, np.zeros(6), None  # prev: the (z, w) solved just before (z1, w1), if adjacent
     for i in range(m):
-        gamma = secant_factor(W[i], w1, prev[1], S) if options.predict and prev is not None else 0.0
+        gamma = secant_factor(W[i], w1, prev[1], S) if options.newton.predict and prev is not None else 0.0
         guess = z1 + gamma * (z1 - prev[0]) if gamma > 0 else z1
-        out = solve_one(sv, W[i], guess, z_unl, solver, previous=z1 if gamma > 0 else None, memo=memo)
-        success[i], status[i], messages[i] = out.success, out.status, out.message
-        iterations[i], used[i] = out.iterations, out.solver
+        out = solve_load(sv, W[i], guess, z_unl, solver, previous=z1 if gamma > 0 else None, memo=memo)
+        res.put(i, out)
         if out.success:
-            Z[i] = out.z
-            prev, z1, w1 = (z1, w1), Z[i], W[i]
+            prev, z1, w1 = (z1, w1), res.Z[i], W[i]
         else:
             prev, z1, w1 = None, z_unl, np.zeros(6)
-    return Z, success, status, messages, iterations, used
+        if tick is not None:
+            tick(1)
+    return res
 
 
-def solve_chunk_task(task: tuple):
+def solve_chunk_task(task: tuple) -> ChunkResult:
     """Worker entry point: ``task = (rod, mesh, W, solver, options)``; the rod's Functions are built
     once per process (:func:`prbcas.core.executors.worker_object`)."""
     rod, mesh, W, solver, options = task
@@ -155,8 +152,16 @@ def solve_chunk_task(task: tuple):
         return solve_chunk(col, np.asarray(W, dtype=float), solver, options)
 
 
+def sweep_plan(col: RodCollocation, solver: str, options: RodOptions, chunk_size: int) -> SweepPlan:
+    """The spatial kind's :class:`prbcas.core.sweep.SweepPlan` for ``col``."""
+    return SweepPlan(member=col.rod, member_name="rod", n_unknowns=col.n_unknowns, order=continuation_order,
+                     chunk_size=chunk_size, local=lambda W, tick: solve_chunk(col, W, solver, options, tick),
+                     task=solve_chunk_task, task_args=lambda W: (col.rod, col.mesh, np.asarray(W), solver, options))
+
+
 def solve_rods(rod: Rod, loads, mesh: Mesh | None = None, solver: str = "newton", executor=None,
-               chunk_size: int | None = None, options: RodOptions | None = None) -> RodBatchSolution:
+               chunk_size: int | None = None, options: RodOptions | None = None,
+               progress: bool = False) -> RodBatchSolution:
     """Solve the spatial rod for every wrench of a load set, warm-started along a continuation path.
 
     Loads are visited in :func:`continuation_order` and cut into chunks of ``chunk_size``; within a
@@ -177,51 +182,22 @@ def solve_rods(rod: Rod, loads, mesh: Mesh | None = None, solver: str = "newton"
         Loads per chunk (default ``options.chunk_size``).
     options : RodOptions, optional
         Tolerances, solver settings and the predictor switch (default ``RodOptions()``).
+    progress : bool
+        Show a progress bar (tqdm) on stderr (serial executor only), as :func:`prbcas.solve_beams`.
 
     Returns
     -------
     RodBatchSolution
     """
-    if not isinstance(rod, Rod):
-        raise ValueError(f"rod must be a prbcas.spatial.Rod, got {type(rod).__name__}")
+    _check_rod(rod)
     loads = loads if isinstance(loads, SpatialLoadSet) else SpatialLoadSet(loads)
     check_solver(solver)
     options = _check_options(options)
-    if chunk_size is None:
-        chunk_size = options.chunk_size
-    if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
-        raise ValueError(f"chunk_size must be an integer >= 1 (loads per chunk), got {chunk_size!r}")
+    chunk_size = options.chunk_size if chunk_size is None else check_chunk_size(chunk_size)
     col = discretise_rod(rod, mesh)
     z_unl = unloaded_outcome(solvers_for(col, options)).z
     t0 = time.perf_counter()
-    W = loads.wrenches
-    N = len(loads)
-    order = continuation_order(W)
-    pieces = [order[a:a + chunk_size] for a in range(0, N, chunk_size)]
-    ex, owned = resolve_executor(executor)
-    try:
-        if ex is None:
-            results = [solve_chunk(col, W[idx], solver, options) for idx in pieces]
-        else:
-            import pickle
-
-            try:
-                pickle.dumps(rod)
-            except Exception as exc:
-                raise ValueError(f"the rod cannot be sent to worker processes ({exc}); give its profiles as "
-                                 "numbers, expression strings or module-level functions") from None
-            results = ex.map(solve_chunk_task, [(rod, col.mesh, W[idx], solver, options) for idx in pieces])
-    finally:
-        if owned:
-            ex.close()
-    Z = np.full((N, col.n_unknowns), np.nan)
-    success = np.zeros(N, dtype=bool)
-    status, messages, used = [Status.SUCCESS] * N, [""] * N, [""] * N
-    iterations = np.zeros(N, dtype=int)
-    for idx, (Zc, sc, stc, msc, itc, uc) in zip(pieces, results):
-        Z[idx], success[idx], iterations[idx] = Zc, sc, itc
-        for k, q in enumerate(idx):
-            status[q], messages[q], used[q] = stc[k], msc[k], uc[k]
+    res = run_sweep(sweep_plan(col, solver, options, chunk_size), loads.wrenches, executor, progress)
     unloaded = RodSolution(col, np.zeros(6), z_unl, True, Status.SUCCESS, 0, "newton", "unloaded shape")
-    return RodBatchSolution(col, loads, Z, success, status, iterations, used, unloaded,
-                            time.perf_counter() - t0, messages)
+    return RodBatchSolution(col, loads, res.Z, res.success, res.status, res.iterations, res.solver, unloaded,
+                            time.perf_counter() - t0, res.messages)
