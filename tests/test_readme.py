@@ -227,7 +227,8 @@ def test_named_python_names_resolve(page):
                           capture_output=True, text=True, timeout=TIMEOUT_S)
     assert proc.returncode == 0, proc.stderr[-3000:]
     bad = json.loads(proc.stdout)
-    assert not bad, "\n".join(f"{page}:{named[n]}: {n}: {why}" for n, why in sorted(bad.items(), key=lambda x: named[x[0]]))
+    lines = [f"{page}:{named[n]}: {n}: {why}" for n, why in sorted(bad.items(), key=lambda item: named[item[0]])]
+    assert not bad, "\n".join(lines)
 
 
 @pytest.mark.parametrize("page", LINKED)
