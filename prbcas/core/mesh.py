@@ -10,15 +10,12 @@ what the mesh can resolve (:meth:`Mesh.check_member`).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, ClassVar
+from typing import ClassVar
 
 import numpy as np
 from numpy.polynomial import legendre as npleg
 
 from .profiles.profile import check_at_points
-
-if TYPE_CHECKING:
-    from ..planar.member import Beam
 
 
 @dataclass(frozen=True)
@@ -89,8 +86,10 @@ class Mesh:
         n = float(self.intervals) * float(self.degree)
         return self.BYTES_PER_UNKNOWN_SQUARED * n * n + self.BYTES_PER_UNKNOWN * n
 
-    def check_member(self, beam: Beam) -> None:
+    def check_member(self, beam) -> None:
         """Refuse a member whose unloaded shape turns too much within one interval to be resolved.
+
+        ``beam`` is any member with a ``length`` (mm) and a ``curvature(s)`` (1/mm).
 
         The rotation within interval k is ∫|κ0| ds over it (2d + 2-point Gauss rule); above
         :attr:`MAX_TURN_PER_DEGREE`·degree rad no solve can pass the resolution check. The message
