@@ -13,6 +13,10 @@ import numpy as np
 
 from .limits import MAX_LOADS
 
+#: dtype kinds that are not plain real numbers, and how a message names them.
+NOT_REAL = {"U": "strings", "S": "bytes", "b": "booleans", "c": "complex numbers", "M": "dates",
+            "m": "time spans", "O": "objects that are not numbers", "V": "raw bytes"}
+
 
 def value_range(spec, name: str) -> np.ndarray:
     """A ``(start, stop, count)`` triple (inclusive, like ``numpy.linspace``) or a single number.
@@ -65,9 +69,10 @@ def wrench_rows(wrenches, names: tuple, units: str) -> np.ndarray:
         kind = np.asarray(wrenches).dtype.kind
     except (TypeError, ValueError):  # ragged nesting: reported below
         kind = "O"
-    kinds = {"U": "strings", "S": "bytes", "b": "booleans", "M": "dates", "m": "time spans"}
-    if kind in kinds:
-        raise ValueError(f"wrenches must be numbers [{cols}] {units}, got an array of {kinds[kind]}")
+    if kind in NOT_REAL and kind != "O":  # ragged or mixed lists ("O") are read below
+        raise ValueError(f"wrenches must be numbers [{cols}] {units}, got an array of {NOT_REAL[kind]}")
+    for bad in _first_non_real(wrenches) if isinstance(wrenches, (list, tuple)) else []:
+        raise ValueError(f"wrenches must be numbers [{cols}] {units}, got {type(bad).__name__} {bad!r}")
     try:
         w = np.array(wrenches, dtype=float)
     except (TypeError, ValueError):
@@ -83,19 +88,60 @@ def wrench_rows(wrenches, names: tuple, units: str) -> np.ndarray:
     return w
 
 
+def _first_non_real(value) -> list:
+    """``[x]`` with the first scalar x of a nested list/tuple that is not a real number (bools,
+    complex, strings, None, others), else ``[]``: NumPy would silently turn ``[True, 0, 0]`` into
+    integers and ``None`` into NaN."""
+    stack = [value]
+    while stack:
+        item = stack.pop()
+        if isinstance(item, (list, tuple)):
+            stack.extend(reversed(item))
+        elif isinstance(item, np.ndarray):
+            if item.dtype.kind in NOT_REAL:
+                return [item.flat[0] if item.size else item]
+        elif isinstance(item, (bool, np.bool_, complex, np.complexfloating, str, bytes)) or not isinstance(
+                item, (numbers.Real, np.number)):
+            return [item]
+    return []
+
+
+def real_array(value, what: str) -> np.ndarray:
+    """``value`` as a float array if it holds only real numbers (ints and floats), else ValueError.
+
+    Refuses strings, booleans, complex numbers and other objects instead of letting NumPy coerce
+    them (``[False, True, False]`` would otherwise be the wrench [0, 1, 0]); ``what`` names the
+    argument and what it must be, e.g. ``"wrench must be three numbers [fx, fy, m] (N, N, N·mm)"``.
+    """
+    if isinstance(value, (str, bytes)):
+        raise ValueError(f"{what}, got the string {value!r}")
+    try:
+        raw = np.asarray(value)
+    except (TypeError, ValueError):
+        raise ValueError(what) from None
+    kind = raw.dtype.kind
+    if kind in NOT_REAL and kind != "O":
+        raise ValueError(f"{what}, got {NOT_REAL[kind]}")
+    if isinstance(value, (list, tuple)) or kind == "O":
+        for bad in _first_non_real(value if isinstance(value, (list, tuple)) else raw.ravel().tolist()):
+            raise ValueError(f"{what}, got {type(bad).__name__} {bad!r}")
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(what) from None
+
+
 def check_wrench(wrench, names: tuple, units: str) -> np.ndarray:
     """One finite tip wrench with the components ``names`` as a float array, else ValueError.
 
-    ``units`` completes the message, e.g. ``"(N, N, N·mm)"`` for the planar [fx, fy, m].
+    ``units`` completes the message, e.g. ``"(N, N, N·mm)"`` for the planar [fx, fy, m]. Booleans,
+    strings and complex numbers are refused (:func:`real_array`).
     """
     count = {3: "three", 6: "six"}.get(len(names), str(len(names)))
-    what = f"{count} numbers [{', '.join(names)}] {units}"
-    try:
-        w = np.asarray(wrench, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"wrench must be {what}") from None
+    what = f"wrench must be {count} numbers [{', '.join(names)}] {units}"
+    w = real_array(wrench, what)
     if w.shape != (len(names),):
-        raise ValueError(f"wrench must be {what}, got shape {w.shape}")
+        raise ValueError(f"{what}, got shape {w.shape}")
     if not np.isfinite(w).all():
         raise ValueError(f"wrench must be finite, got {w.tolist()}")
     return w
@@ -122,7 +168,7 @@ def check_guess(guess, z_unloaded: np.ndarray) -> np.ndarray:
     same size (ValueError otherwise)."""
     if guess is None:
         return z_unloaded
-    z0 = np.asarray(guess, dtype=float).ravel()
+    z0 = real_array(guess, "guess must be an array of numbers (the collocation unknowns)").ravel()
     if z0.shape != z_unloaded.shape:
         raise ValueError(f"guess must have {z_unloaded.size} entries (the mesh's unknowns), got {z0.size}")
     return z0

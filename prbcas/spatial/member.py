@@ -25,8 +25,19 @@ from ..planar.member import NITINOL_E, Beam, tube_second_moment
 NITINOL_POISSON = 0.33
 
 
+def _as_sequence(value):
+    """A list/tuple as it is, a 1-D NumPy array as a list of its entries (so ``np.array([88, 44])``
+    is taken like ``[88, 44]``), anything else (a number, a string, a function) as None."""
+    if isinstance(value, np.ndarray) and value.ndim == 1:
+        return [v.item() if isinstance(v, np.generic) else v for v in value]
+    if isinstance(value, Sequence) and not isinstance(value, (str, bytes)):
+        return value
+    return None
+
+
 def _is_pair(value, size: int) -> bool:
-    return isinstance(value, Sequence) and not isinstance(value, str) and len(value) == size
+    seq = _as_sequence(value)
+    return seq is not None and len(seq) == size
 
 
 def _profile(length: float, value, name: str, positive: bool) -> Beam:
@@ -72,6 +83,8 @@ class Rod(DerivedCache):
             raise ValueError(f"length must be a positive finite number (mm), got {length!r}")
         S = float(length)
         self._length = S
+        EI = _as_sequence(EI) if _as_sequence(EI) is not None else EI
+        curvature = _as_sequence(curvature) if _as_sequence(curvature) is not None else curvature
         bend = EI if _is_pair(EI, 2) else (EI, EI)
         if isinstance(EI, Sequence) and not isinstance(EI, str) and not _is_pair(EI, 2):
             raise ValueError(f"EI must be one stiffness profile or a pair (EI1, EI2), got {len(EI)} entries")
