@@ -236,6 +236,41 @@ def test_bad_arguments_raise(ctr, kwargs, word):
         fit_prb_coupled(beam, **args)
 
 
+def test_options_object_gives_the_keyword_fit_and_keywords_override_it(ctr):
+    """options= and the keyword arguments are two spellings of one fit: the same model bits, with a
+    keyword winning over the options' field of its name."""
+    from prbcas.planar.fit.coupled_options import CoupledOptions
+
+    beam, sol = ctr
+    by_keywords = fit_prb_coupled(beam, dof=2, solution=sol, hessian="gauss-newton", max_iter=40)
+    options = CoupledOptions(hessian="gauss-newton", max_iter=40)
+    by_options = fit_prb_coupled(beam, dof=2, solution=sol, options=options)
+    overridden = fit_prb_coupled(beam, dof=2, solution=sol, options=CoupledOptions(hessian="exact", max_iter=5),
+                                 hessian="gauss-newton", max_iter=40)
+    for model in (by_options, overridden):
+        for attr in ("lengths", "stiffness", "phi0"):
+            assert getattr(model, attr).tobytes() == getattr(by_keywords, attr).tobytes(), attr
+        assert model.info["hessian"] == "gauss-newton" and model.info["max_iter"] == 40
+    assert options.regularization is None and options.rho == 1e-8  # the reduced form's default ρ
+    assert CoupledOptions(formulation="full").rho == 0.0
+
+
+@pytest.mark.parametrize("fields, word", [({"weight": -1.0}, "weight"), ({"start": "alg2"}, "start"),
+                                          ({"tol": 0.0}, "tol"), ({"ipopt_options": ["mu_init"]}, "ipopt_options"),
+                                          ({"formulation": "full", "hessian": "gauss-newton"}, "full")])
+def test_coupled_options_refuse_bad_fields(fields, word):
+    from prbcas.planar.fit.coupled_options import CoupledOptions
+
+    with pytest.raises(ValueError, match=word):
+        CoupledOptions(**fields)
+
+
+def test_options_must_be_coupled_options(ctr):
+    beam, sol = ctr
+    with pytest.raises(ValueError, match="CoupledOptions"):
+        fit_prb_coupled(beam, dof=2, solution=sol, options={"hessian": "exact"})
+
+
 def test_all_zero_loads_raise():
     beam = prbcas.Beam.catheter()
     with pytest.raises(ValueError, match="zero"):

@@ -119,13 +119,7 @@ def evaluate(model: PRBModel, beam: Beam, loads=None, solution: BatchSolution | 
     LeftOutLoadsWarning
         When any load is left out of a mean (module notes).
     """
-    if wrench_estimate not in WRENCH_ESTIMATES:
-        raise ValueError(f"wrench_estimate must be one of {WRENCH_ESTIMATES}, got {wrench_estimate!r}")
-    if force_normaliser not in FORCE_NORMALISERS:
-        raise ValueError(f"force_normaliser must be one of {FORCE_NORMALISERS}, got {force_normaliser!r}")
-    if wrench_estimate == "tip" and model.dof < 3:
-        raise ValueError(f"wrench_estimate='tip' needs dof >= 3: a {model.dof}-DoF chain cannot reach an arbitrary "
-                         "tip pose (x, y, θ); use 'ik'")
+    _check_arguments(model, wrench_estimate, force_normaliser)
     sol = solution_for(beam, loads, solution, mesh)
     if model.total_length > beam.length * (1 + 1e-6):
         raise ValueError(f"model length {model.total_length:g} mm exceeds the beam's {beam.length:g} mm")
@@ -135,58 +129,16 @@ def evaluate(model: PRBModel, beam: Beam, loads=None, solution: BatchSolution | 
         raise ValueError("every continuum solve failed; no errors can be computed")
     W = good.loads.wrenches
     S = float(beam.length)
-
-    # Continuum IK at the model's joints: the guess for the equilibrium and the measured deflection.
-    # The shape is x, y, θ (the tangent puts each chord angle on its branch); the tips come with it,
-    # from the same quadrature sums.
-    s = model_joint_arc_lengths(model, S)
-    points, tips = good.collocation.shape(good.Z, s, tips=True)
-    points[:, 0, :2] = (model.base_length, 0.0)  # joint 1 ends the rigid base segment, which stays on the x axis
-    phi_ik = inverse_kinematics(points)
+    tips, phi_ik = _continuum_ik(model, good, S)
     eq = model.equilibrium(W, guess=phi_ik)
     ok = np.asarray(eq.success, dtype=bool) & np.asarray(eq.stable, dtype=bool)
     n_unstable = int((np.asarray(eq.success, dtype=bool) & ~np.asarray(eq.stable, dtype=bool)).sum())
-
-    theta0 = float(good.unloaded.tip[2])
-    if theta_scale is not None:
-        theta_ref = _pos_or_none(float(theta_scale))
-    elif abs(theta0) > 1e-12:
-        theta_ref = abs(theta0)
-    else:
-        theta_ref = _pos_or_none(float(np.abs(tips[:, 2]).max()))
-    wnorm = np.abs(W).max(axis=0) if force_normaliser == "max" else W.max(axis=0) - W.min(axis=0)
-    norms = {"S": S, "theta": theta_ref, "fx": _pos_or_none(wnorm[0]), "fy": _pos_or_none(wnorm[1]),
-             "m": _pos_or_none(wnorm[2])}
-
-    n_fail_tip = 0
-    if wrench_estimate == "ik":
-        w_hat = model.estimate_wrench(phi_ik)
-        used_w = np.ones(len(W), dtype=bool)
-    elif wrench_estimate == "tip":
-        phi_tip, w_hat, used_w = tip_inverse(model, tips)
-        n_fail_tip = int((~used_w).sum())
-    elif wrench_estimate == "ik-jacobian":
-        w_hat = model.estimate_wrench(phi_ik, delta_phi=eq.phi - model.phi0[None, :])
-        used_w = ok
-    else:  # "equilibrium"
-        w_hat = model.estimate_wrench(eq.phi)
-        used_w = ok
+    norms = _normalisers(good, tips, S, theta_scale, force_normaliser)
+    w_hat, used_w, n_fail_tip = _wrench_estimate(model, wrench_estimate, phi_ik, tips, eq, ok)
     dp = np.abs(tips[ok] - eq.tip[ok])
     dw = np.abs(W - w_hat)[used_w]
-    errors = {
-        "e_x": _percent(dp[:, 0], S), "e_y": _percent(dp[:, 1], S), "e_theta": _percent(dp[:, 2], theta_ref),
-        "e_fx": _percent(dw[:, 0], norms["fx"]), "e_fy": _percent(dw[:, 1], norms["fy"]),
-        "e_m": _percent(dw[:, 2], norms["m"]),
-    }
-    absolute = {key: (float(v.mean()) if v.size else None)
-                for key, v in zip(("x", "y", "theta", "fx", "fy", "m"), (*dp.T, *dw.T))}
-    not_applicable = [key for key, norm in zip(("e_theta", "e_fx", "e_fy", "e_m"),
-                                               (theta_ref, norms["fx"], norms["fy"], norms["m"])) if norm is None]
     out = {
-        **errors,
-        "absolute_errors": absolute,
-        "normalisers": norms,
-        "not_applicable": not_applicable,
+        **_errors(dp, dw, norms),
         "n_loads": int(len(sol)),
         "n_used": int(ok.sum()),
         "n_used_force": int(used_w.sum()),
@@ -197,14 +149,85 @@ def evaluate(model: PRBModel, beam: Beam, loads=None, solution: BatchSolution | 
         "wrench_estimate": wrench_estimate,
         "force_normaliser": force_normaliser,
     }
-    left = {"continuum solve failed": n_fail_c, "chain equilibrium failed or unstable": out["n_failed_equilibrium"],
-            "tip inverse failed": n_fail_tip}
-    if any(left.values()):
-        said = "; ".join(f"{v} {k}" for k, v in left.items() if v)
-        warnings.warn(f"evaluate: loads left out of the Eq. (16) means ({said}) of {len(sol)} loads; "
-                      "the counts are in the result", LeftOutLoadsWarning, stacklevel=2)
+    _warn_left_out(out, len(sol))
     if details:
         out["per_load"] = {"wrench": W, "tip": tips, "prb_tip": eq.tip, "equilibrium_ok": ok,
                            "wrench_estimate": w_hat, "wrench_estimate_ok": used_w, "phi_ik": phi_ik,
                            "phi_eq": eq.phi}
     return out
+
+
+def _check_arguments(model: PRBModel, wrench_estimate: str, force_normaliser: str) -> None:
+    if wrench_estimate not in WRENCH_ESTIMATES:
+        raise ValueError(f"wrench_estimate must be one of {WRENCH_ESTIMATES}, got {wrench_estimate!r}")
+    if force_normaliser not in FORCE_NORMALISERS:
+        raise ValueError(f"force_normaliser must be one of {FORCE_NORMALISERS}, got {force_normaliser!r}")
+    if wrench_estimate == "tip" and model.dof < 3:
+        raise ValueError(f"wrench_estimate='tip' needs dof >= 3: a {model.dof}-DoF chain cannot reach an arbitrary "
+                         "tip pose (x, y, θ); use 'ik'")
+
+
+def _continuum_ik(model: PRBModel, good: BatchSolution, S: float) -> tuple[np.ndarray, np.ndarray]:
+    """(continuum tips N×3, joint angles φ^q of the continuum IK at the model's joints, Eq. 10).
+
+    The IK is the guess for the equilibrium and the measured deflection. The shape is x, y, θ (the
+    tangent puts each chord angle on its branch); the tips come with it, from the same quadrature sums.
+    """
+    s = model_joint_arc_lengths(model, S)
+    points, tips = good.collocation.shape(good.Z, s, tips=True)
+    points[:, 0, :2] = (model.base_length, 0.0)  # joint 1 ends the rigid base segment, which stays on the x axis
+    return tips, inverse_kinematics(points)
+
+
+def _normalisers(good: BatchSolution, tips: np.ndarray, S: float, theta_scale: float | None,
+                 force_normaliser: str) -> dict:
+    """S, θ_ref and the force normalisers of Eq. (16) (module notes); None where not applicable."""
+    theta0 = float(good.unloaded.tip[2])
+    if theta_scale is not None:
+        theta_ref = _pos_or_none(float(theta_scale))
+    elif abs(theta0) > 1e-12:
+        theta_ref = abs(theta0)
+    else:
+        theta_ref = _pos_or_none(float(np.abs(tips[:, 2]).max()))
+    W = good.loads.wrenches
+    wnorm = np.abs(W).max(axis=0) if force_normaliser == "max" else W.max(axis=0) - W.min(axis=0)
+    return {"S": S, "theta": theta_ref, "fx": _pos_or_none(wnorm[0]), "fy": _pos_or_none(wnorm[1]),
+            "m": _pos_or_none(wnorm[2])}
+
+
+def _wrench_estimate(model: PRBModel, wrench_estimate: str, phi_ik, tips, eq, ok):
+    """(ŵ N×3, which loads the force errors use, how many tip inverses failed) of one reading of
+    ŵ = J⁻ᵀKΔφ (module notes)."""
+    if wrench_estimate == "ik":
+        return model.estimate_wrench(phi_ik), np.ones(len(phi_ik), dtype=bool), 0
+    if wrench_estimate == "tip":
+        _, w_hat, used_w = tip_inverse(model, tips)
+        return w_hat, used_w, int((~used_w).sum())
+    if wrench_estimate == "ik-jacobian":
+        return model.estimate_wrench(phi_ik, delta_phi=eq.phi - model.phi0[None, :]), ok, 0
+    return model.estimate_wrench(eq.phi), ok, 0  # "equilibrium"
+
+
+def _errors(dp: np.ndarray, dw: np.ndarray, norms: dict) -> dict:
+    """The Eq. (16) errors (percent), their absolute means, the normalisers and the keys not applicable."""
+    S, theta_ref = norms["S"], norms["theta"]
+    errors = {
+        "e_x": _percent(dp[:, 0], S), "e_y": _percent(dp[:, 1], S), "e_theta": _percent(dp[:, 2], theta_ref),
+        "e_fx": _percent(dw[:, 0], norms["fx"]), "e_fy": _percent(dw[:, 1], norms["fy"]),
+        "e_m": _percent(dw[:, 2], norms["m"]),
+    }
+    absolute = {key: (float(v.mean()) if v.size else None)
+                for key, v in zip(("x", "y", "theta", "fx", "fy", "m"), (*dp.T, *dw.T))}
+    not_applicable = [key for key, norm in zip(("e_theta", "e_fx", "e_fy", "e_m"),
+                                               (theta_ref, norms["fx"], norms["fy"], norms["m"])) if norm is None]
+    return {**errors, "absolute_errors": absolute, "normalisers": norms, "not_applicable": not_applicable}
+
+
+def _warn_left_out(out: dict, n_loads: int) -> None:
+    left = {"continuum solve failed": out["n_failed_continuum"],
+            "chain equilibrium failed or unstable": out["n_failed_equilibrium"],
+            "tip inverse failed": out["n_failed_tip"]}
+    if any(left.values()):
+        said = "; ".join(f"{v} {k}" for k, v in left.items() if v)
+        warnings.warn(f"evaluate: loads left out of the Eq. (16) means ({said}) of {n_loads} loads; "
+                      "the counts are in the result", LeftOutLoadsWarning, stacklevel=3)

@@ -91,21 +91,11 @@ def stable(model, Phi, W) -> np.ndarray:
 def solve_equilibrium(model, wrench, guess=None, options: ChainOptions | None = None) -> Equilibrium:
     """Equilibria of ``model`` (a :class:`prbcas.PRBModel`) under tip wrench(es); see the module notes."""
     options = options or ChainOptions()
-    W = np.asarray(wrench.wrenches if isinstance(wrench, LoadSet) else wrench, dtype=float)
-    single = W.ndim == 1
-    W = np.atleast_2d(W)
-    if W.ndim != 2 or W.shape[1] != 3 or not np.isfinite(W).all():
-        raise ValueError(f"wrench must be finite [fx, fy, m] rows, got shape {W.shape}")
+    W, single, G = _checked_inputs(model, wrench, guess)
     N, n = W.shape[0], model.dof
     if N == 0:  # no loads: empty results
         return Equilibrium(np.zeros((0, n)), np.zeros(0, bool), np.zeros(0), np.zeros((0, 3)), np.zeros(0, bool),
                            [], np.zeros(0))
-    G = None
-    if guess is not None:
-        G = np.atleast_2d(np.asarray(guess, float))
-        if G.shape != (N, n):
-            raise ValueError(f"guess must be {N}×{n}, got {G.shape}")
-        G = np.where(np.isfinite(G), G, model.phi0[None, :])
     chain = chain_arrays(model)
     tol = options.residual_tol
     e_tol = 1e-9 * chain.k_max
@@ -147,16 +137,7 @@ def solve_equilibrium(model, wrench, guess=None, options: ChainOptions | None = 
     Theta = np.where(found[:, None], best_T, fallback_T)
     res = chain.relative_residual(Theta, W)
     st = (res <= tol) & chain.stable(Theta, W)
-    status = []
-    for q in range(N):
-        if found[q] and st[q]:
-            status.append(Status.SUCCESS_BY_CONTINUATION if G is not None and best_from[q] == 1 else Status.SUCCESS)
-        elif res[q] <= tol:
-            status.append(Status.UNSTABLE)
-        elif stalled[q]:
-            status.append(Status.CONTINUATION_STALLED)
-        else:
-            status.append(Status.RESIDUAL_TOO_LARGE)
+    status = _statuses(found & st, res <= tol, stalled, (best_from == 1) & (G is not None))
     ok = np.array([s.ok for s in status], dtype=bool)
     Phi = chain.relative(Theta)
     tips = chain.tip(Theta)
@@ -164,3 +145,36 @@ def solve_equilibrium(model, wrench, guess=None, options: ChainOptions | None = 
     if single:
         return Equilibrium(Phi[0], bool(ok[0]), float(res[0]), tips[0], bool(st[0]), status[0], float(V[0]))
     return Equilibrium(Phi, ok, res, tips, st, status, V)
+
+
+def _checked_inputs(model, wrench, guess):
+    """(wrenches N×3, whether one wrench was given, guesses N×n or None) of :func:`solve_equilibrium`;
+    a non-finite guess entry is replaced by the no-load angle."""
+    W = np.asarray(wrench.wrenches if isinstance(wrench, LoadSet) else wrench, dtype=float)
+    single = W.ndim == 1
+    W = np.atleast_2d(W)
+    if W.ndim != 2 or W.shape[1] != 3 or not np.isfinite(W).all():
+        raise ValueError(f"wrench must be finite [fx, fy, m] rows, got shape {W.shape}")
+    if guess is None or W.shape[0] == 0:
+        return W, single, None
+    N, n = W.shape[0], model.dof
+    G = np.atleast_2d(np.asarray(guess, float))
+    if G.shape != (N, n):
+        raise ValueError(f"guess must be {N}×{n}, got {G.shape}")
+    return W, single, np.where(np.isfinite(G), G, model.phi0[None, :])
+
+
+def _statuses(success, converged, stalled, by_continuation) -> list[Status]:
+    """Per load: success (by the continuation where it beat Newton from a given guess), unstable
+    (converged but not stable), the continuation stalled, or the residual too large."""
+    status = []
+    for q in range(success.size):
+        if success[q]:
+            status.append(Status.SUCCESS_BY_CONTINUATION if by_continuation[q] else Status.SUCCESS)
+        elif converged[q]:
+            status.append(Status.UNSTABLE)
+        elif stalled[q]:
+            status.append(Status.CONTINUATION_STALLED)
+        else:
+            status.append(Status.RESIDUAL_TOO_LARGE)
+    return status

@@ -191,20 +191,8 @@ def chen_3r(beam: Beam) -> PRBModel:
     them by their sum, so the chain has the beam's length (every segment 0.1% longer); without it
     the tip would fall 0.1% of L short of the beam even unloaded.
 
-    Parameters
-    ----------
-    beam : Beam
-        A straight cantilever of uniform EI.
-
-    Returns
-    -------
-    PRBModel
-        3 joints, ``base_length`` = 0.125·L/0.999.
-
-    Raises
-    ------
-    ValueError
-        For a curved or non-uniform beam.
+    Takes the straight cantilever of uniform EI that :func:`su_3r` takes, and refuses a curved or
+    non-uniform one in the same way; the 3-joint chain it returns has ``base_length`` = 0.125·L/0.999.
     """
     L, EI = _straight_uniform(beam, "chen_3r")
     g = np.asarray(CHEN_3R["gamma"], dtype=float)

@@ -14,7 +14,6 @@ when IPOPT met its own tolerance (``Solve_Succeeded``), not its acceptable level
 
 from __future__ import annotations
 
-import numbers
 import time
 
 import numpy as np
@@ -24,39 +23,14 @@ from .. import BatchSolution, Beam, Mesh
 from ..chain import PRBModel
 from ..solve import solution_for
 from .coupled_full import FullCoupledNLP
-from .coupled_nlp import HESSIANS, L_MIN_REL, CoupledNLP
+from .coupled_nlp import L_MIN_REL, CoupledNLP
+from .coupled_options import DEFAULT_REGULARIZATION, FORMULATIONS, HESSIANS, STARTS, CoupledOptions
 from .coupled_terms import load_terms, objectives, torque_scale
 from .decoupled import fit_prb
 from .joints import check_dof, inverse_kinematics
 
-__all__ = ["fit_prb_coupled", "objectives", "load_terms", "torque_scale", "STARTS", "FORMULATIONS",
-           "DEFAULT_REGULARIZATION"]
-
-STARTS = ("unloaded", "equilibrium", "decoupled")
-#: ρ of the log-stiffness pull (see :func:`fit_prb_coupled`).
-DEFAULT_REGULARIZATION = 1e-8
-FORMULATIONS = ("reduced", "full")
-
-
-def _check_weight(weight) -> float:
-    if isinstance(weight, bool) or not isinstance(weight, numbers.Real) or not np.isfinite(weight) or weight <= 0:
-        raise ValueError(f"weight must be a positive finite number (the price of E_x* in E_f* units), got {weight!r}")
-    return float(weight)
-
-
-def _check_positive(value, name, allow_none=True, allow_zero=False):
-    if value is None and allow_none:
-        return None
-    if (isinstance(value, bool) or not isinstance(value, numbers.Real) or not np.isfinite(value)
-            or value < 0 or (value == 0 and not allow_zero)):
-        raise ValueError(f"{name} must be a {'non-negative' if allow_zero else 'positive'} number, got {value!r}")
-    return float(value)
-
-
-def _check_choice(value, name, choices):
-    if value not in choices:
-        raise ValueError(f"{name} must be one of {choices}, got {value!r}")
-    return value
+__all__ = ["fit_prb_coupled", "CoupledOptions", "objectives", "load_terms", "torque_scale", "STARTS",
+           "FORMULATIONS", "HESSIANS", "DEFAULT_REGULARIZATION"]
 
 
 def _start_point(nlp: CoupledNLP, beam: Beam, sol: BatchSolution, start: str):
@@ -126,11 +100,12 @@ def _model(nlp, xs, weight, stats, extra) -> tuple[PRBModel, np.ndarray]:
     return PRBModel(l, k, phi0, offset, info=info), Phi
 
 
-def fit_prb_coupled(beam: Beam, loads=None, dof: int = 3, *, start: str = "unloaded", hessian: str = "exact",
-                    max_iter: int = 3000, weight=1.0, regularization: float | None = None,
-                    solution: BatchSolution | None = None, mesh: Mesh | None = None, k_max: float | None = None,
-                    tol: float = 1e-8, max_wall_time: float | None = None, ipopt_options: dict | None = None,
-                    formulation: str = "reduced", full_output: bool = False):
+def fit_prb_coupled(beam: Beam, loads=None, dof: int = 3, *, options: CoupledOptions | None = None,
+                    start: str | None = None, hessian: str | None = None, max_iter: int | None = None, weight=None,
+                    regularization: float | None = None, solution: BatchSolution | None = None,
+                    mesh: Mesh | None = None, k_max: float | None = None, tol: float | None = None,
+                    max_wall_time: float | None = None, ipopt_options: dict | None = None,
+                    formulation: str | None = None, full_output: bool = False):
     """Fit an n-DoF PRB model by the coupled method (Algorithm 1, Eq. 8): one IPOPT NLP.
 
     Parameters
@@ -140,45 +115,20 @@ def fit_prb_coupled(beam: Beam, loads=None, dof: int = 3, *, start: str = "unloa
         The loading conditions w^q; may be omitted when ``solution`` is given.
     dof : int
         DoF n (>= 1).
-    start : {"unloaded", "equilibrium", "decoupled"}
-        Starting point. All start from segment ends at equal arc lengths σ_i = i·S/n on the unloaded
-        centreline. ``"unloaded"``: k_i = EI_i/l_i and φ^q = φ^0 for every load. ``"equilibrium"``:
-        the same chain, φ^q its equilibrium under w^q. ``"decoupled"``: Algorithm 2's model
-        (:func:`prbcas.fit_prb`, its k and its IK φ^q of the deformed shapes at those arc lengths;
-        its segments become the chords between them) — Algorithm 1 as a refinement of Algorithm 2.
-        The full formulation accepts the first two.
-    hessian : {"exact", "gauss-newton"}
-        Exact Hessian of the Lagrangian, or 2·JᵀJ of the per-load residuals (reduced form only).
-    max_iter : int
-        IPOPT's iteration budget per solve (the only budget used by default).
-    weight : float or sequence of float
-        Price of E_x* in units of E_f*. A sequence solves the same NLP (built once) for each weight,
-        each from the last converged solution, and returns one model per weight (a trade-off sweep).
-    regularization : float, optional
-        ρ >= 0: adds ρ·mean((log k − log k^ref)²), k^ref_i = EI_i/l_i, which makes the flat optimum
-        unique (:mod:`prbcas.planar.fit.coupled_nlp`). Default :data:`DEFAULT_REGULARIZATION` (1e-8) for the
-        reduced form, 0 for the full one; 0 is the paper's problem. For n > 3 on nearly linear load
-        sets that problem has a flat valley of optima (the loads identify little more than the 3×3
-        tip compliance), in which IPOPT creeps and stops at its acceptable level; 1e-8 weighs the
-        valley without visibly moving the fit (measured: CTR, n = 5, N = 100, E_x* 1.9e-10 with it
-        against 1.5e-11 without, both far below Algorithm 2's 5.7e-6).
+    options : CoupledOptions, optional
+        Start, Hessian, formulation, weight(s), regularisation, stiffness bound and IPOPT's budget
+        and tolerance (:class:`~prbcas.planar.fit.coupled_options.CoupledOptions`, whose defaults
+        apply when omitted).
+    start, hessian, max_iter, weight, regularization, k_max, tol, max_wall_time, ipopt_options, formulation
+        The fields of :class:`~prbcas.planar.fit.coupled_options.CoupledOptions` of those names, which
+        they override when given (not None). ``weight`` may be a sequence: the same NLP (built once)
+        is solved for each weight, each from the last converged solution, and one model is returned
+        per weight (a trade-off sweep).
     solution : BatchSolution, optional
         Precomputed continuum solutions of ``beam`` under ``loads``. Loads whose continuum solve
         failed are left out (``info["n_failed"]``).
     mesh : Mesh, optional
         Collocation mesh for the continuum solves when ``solution`` is not given.
-    k_max : float, optional
-        Upper bound of every k_i (N·mm/rad); default K_MAX_REL·k_ref, k_ref = n·mean(EI)/S.
-    tol : float
-        IPOPT ``tol`` (its default 1e-8). The reduced form hands IPOPT the objective divided by its
-        data scale (:attr:`CoupledNLP.objective_scale`, the mean squared relative tip deflection), so
-        the tolerance is relative to the deflections being fitted.
-    max_wall_time : float, optional
-        IPOPT wall-clock limit (s); off by default (the outcome would depend on the machine).
-    ipopt_options : dict, optional
-        Extra IPOPT options (without the ``ipopt.`` prefix), applied last.
-    formulation : {"reduced", "full"}
-        The reduced NLP (default) or the paper's full one (reference; exact Hessian only).
     full_output : bool
         Also return a dict with the per-load ``phi`` (N×n; a list for a weight sequence), the
         ``wrenches`` and continuum ``tips`` used, and IPOPT's ``stats``.
@@ -202,40 +152,32 @@ def fit_prb_coupled(beam: Beam, loads=None, dof: int = 3, *, start: str = "unloa
     """
     t_start = time.perf_counter()
     n = check_dof(dof)
-    many = isinstance(weight, (list, tuple, np.ndarray))
-    weights = [_check_weight(w) for w in (weight if many else [weight])]
-    if not weights:
-        raise ValueError("weight must be a positive number or a non-empty sequence of them")
-    _check_choice(start, "start", STARTS)
-    _check_choice(hessian, "hessian", HESSIANS)
-    _check_choice(formulation, "formulation", FORMULATIONS)
-    if regularization is None:
-        regularization = DEFAULT_REGULARIZATION if formulation == "reduced" else 0.0
-    regularization = _check_positive(regularization, "regularization", allow_none=False, allow_zero=True)
-    if formulation == "full" and (start == "decoupled" or hessian != "exact" or regularization):
-        raise ValueError("formulation='full' supports start 'unloaded' or 'equilibrium', the exact Hessian and "
-                         "no regularization")
-    max_wall_time = _check_positive(max_wall_time, "max_wall_time")
-    k_max = _check_positive(k_max, "k_max")
-    if isinstance(max_iter, bool) or not isinstance(max_iter, numbers.Integral) or max_iter < 0:
-        raise ValueError(f"max_iter must be an integer >= 0, got {max_iter!r}")
-    tol = _check_positive(tol, "tol", allow_none=False)
+    if options is not None and not isinstance(options, CoupledOptions):
+        raise ValueError(f"options must be a CoupledOptions, got {type(options).__name__}")
+    opts = (options or CoupledOptions()).with_overrides(
+        start=start, hessian=hessian, max_iter=max_iter, weight=weight, regularization=regularization, k_max=k_max,
+        tol=tol, max_wall_time=max_wall_time, ipopt_options=ipopt_options, formulation=formulation)
     sol = solution_for(beam, loads, solution, mesh)
     if not sol.success.any():
         raise ValueError(f"all {len(sol)} continuum solves failed; nothing to fit")
     n_failed = sol.n_failed
     good = sol.converged() if n_failed else sol
-
-    if formulation == "reduced":
-        nlp = CoupledNLP(beam, good, n, k_max=k_max, regularization=regularization, hessian=hessian)
-        x0, n_start_failed = _start_point(nlp, beam, good, start)
-    else:
-        nlp = FullCoupledNLP(beam, good, n, start, k_max)
-        x0, n_start_failed = nlp.x0, nlp.n_eq_failed
-    solver = nlp.solver(tol, max_iter, max_wall_time, ipopt_options)
+    nlp, x0, n_start_failed = _nlp_and_start(beam, good, n, opts)
+    solver = nlp.solver(opts.tol, opts.max_iter, opts.max_wall_time, opts.ipopt_options)
     setup_time = time.perf_counter() - t_start
+    models, phis, all_stats = _solve_weights(nlp, solver, x0, opts, setup_time, int(n_failed), n_start_failed)
+    out = models if opts.many else models[0]
+    if full_output:
+        return out, {"phi": phis if opts.many else phis[0], "wrenches": nlp.W, "tips": nlp.tips,
+                     "stats": all_stats if opts.many else all_stats[0]}
+    return out
+
+
+def _solve_weights(nlp, solver, x0, opts: CoupledOptions, setup_time: float, n_failed: int, n_start_failed: int):
+    """(models, per-load angles Φ, IPOPT stats), one per weight of ``opts``, each solve from the last
+    converged solution (the start ``x0`` until one converges)."""
     models, phis, all_stats = [], [], []
-    for i, w in enumerate(weights):
+    for i, w in enumerate(opts.weights):
         t0 = time.perf_counter()
         res = solver(x0=x0, p=w, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
         stats = solver.stats()
@@ -243,18 +185,24 @@ def fit_prb_coupled(beam: Beam, loads=None, dof: int = 3, *, start: str = "unloa
         xs = np.asarray(res["x"]).ravel()
         extra = {"objective": float(res["f"]), "objective_start": float(nlp.objective(x0, w)),
                  "wall_time_s": (setup_time if i == 0 else 0.0) + solve_time, "build_time_s": setup_time,
-                 "solve_time_s": solve_time, "max_iter": int(max_iter), "max_wall_time": max_wall_time,
-                 "n_failed": int(n_failed), "start": start if i == 0 else "previous weight",
-                 "n_start_equilibrium_failed": n_start_failed, "hessian": hessian, "formulation": formulation,
-                 "regularization": regularization}
+                 "solve_time_s": solve_time, "max_iter": int(opts.max_iter), "max_wall_time": opts.max_wall_time,
+                 "n_failed": n_failed, "start": opts.start if i == 0 else "previous weight",
+                 "n_start_equilibrium_failed": n_start_failed, "hessian": opts.hessian,
+                 "formulation": opts.formulation, "regularization": opts.rho}
         model, Phi = _model(nlp, xs, w, stats, extra)
         models.append(model)
         phis.append(Phi)
         all_stats.append(stats)
         if model.info["converged"]:  # warm-start the next weight from a converged point only
             x0 = xs
-    out = models if many else models[0]
-    if full_output:
-        return out, {"phi": phis if many else phis[0], "wrenches": nlp.W, "tips": nlp.tips,
-                     "stats": all_stats if many else all_stats[0]}
-    return out
+    return models, phis, all_stats
+
+
+def _nlp_and_start(beam: Beam, good: BatchSolution, n: int, opts: CoupledOptions):
+    """(NLP of ``opts.formulation``, its start x0, how many start equilibria failed)."""
+    if opts.formulation == "reduced":
+        nlp = CoupledNLP(beam, good, n, k_max=opts.k_max, regularization=opts.rho, hessian=opts.hessian)
+        x0, n_start_failed = _start_point(nlp, beam, good, opts.start)
+        return nlp, x0, n_start_failed
+    nlp = FullCoupledNLP(beam, good, n, opts.start, opts.k_max)
+    return nlp, nlp.x0, nlp.n_eq_failed

@@ -25,6 +25,7 @@ import numpy as np
 from .. import BatchSolution, Beam
 from ..chain import PRBModel, chain_functions
 from .coupled_nlp import CENTRELINE_POINTS, K_MAX_REL, K_MIN_REL, L_MIN_REL, Centreline, block_arrow_upper
+from .coupled_options import ipopt_settings
 from .coupled_terms import THETA_REF, load_terms, torque_scale
 from .joints import inverse_kinematics
 
@@ -109,20 +110,8 @@ class FullCoupledNLP:
         Wd, Td = ca.DM(W.T), ca.DM(tips.T)
         R, E = load_terms(n).map(N)(Phi, Wd, Td, phi0, l, k, offset, ca.DM([tau_ref, S, THETA_REF]))
         J = ca.sumsqr(R) / (N * n) + w_par * ca.sumsqr(E) / (3 * N)
-        # Constraints depend on the tail y = [φ0, l/l_ref, k/k_ref, σ/S] only: built on their own symbol.
-        y_sym = ca.MX.sym("y", 4 * n)
-        phi0_y, l_y, sig_y = y_sym[:n], y_sym[n:2 * n] * l_ref, y_sym[3 * n:] * S
-        off_y = theta_t0 - ca.sum1(phi0_y)
-        joints = chain_functions(n)["joints"](phi0_y, ca.vertcat(l_y, y_sym[2 * n:3 * n] * k_ref, phi0_y, off_y, 0))
-        joints = joints[:, 2:]  # the ends of segments 1..n
-        g_y = ca.vertcat(
-            (joints[0, :].T - centre.X(sig_y.T).T) / S,  # x̂_i^0 = X(σ_i)
-            (joints[1, :].T - centre.Y(sig_y.T).T) / S,  # ŷ_i^0 = Y(σ_i)
-            y_sym[3 * n:] - ca.vertcat(0, y_sym[3 * n:4 * n - 1]),  # σ_i − σ_{i−1} >= 0
-            ca.sum1(l_y) / S,  # Σl <= S
-        )
-        g_fun = ca.Function("coupled_constraints", [y_sym], [g_y])
-        g = g_fun(x[nN:])
+        y_sym, g_y = self._constraints(centre)
+        g = ca.Function("coupled_constraints", [y_sym], [g_y])(x[nN:])
         self.ng = int(g.numel())
         self.lbg = np.concatenate([np.zeros(2 * n), np.zeros(n), [-np.inf]])
         self.ubg = np.concatenate([np.zeros(2 * n), np.full(n, np.inf), [1.0]])
@@ -134,11 +123,35 @@ class FullCoupledNLP:
                                   np.clip(guess.stiffness / k_ref, K_MIN_REL, 0.5 * self.k_max_rel), sigma0 / S])
         self.objective = ca.Function("coupled_objective", [x, w_par], [J])
 
-        # Exact Hessian of the Lagrangian, assembled from per-load blocks (block-arrow sparsity) so that
-        # CasADi never has to detect the sparsity of an N·n-wide Hessian (quadratic in N).
+        self.hess_lag = self._hessian(x, w_par, Phi, Wd, Td, y_sym, g_y)
+        self.nlp = {"x": x, "p": w_par, "f": J, "g": g}
+        self.build_time = time.perf_counter() - t0
+
+    def _constraints(self, centre: Centreline):
+        """(y, g(y)): the constraints of the module notes, on the tail y = [φ0, l/l_ref, k/k_ref, σ/S]
+        of the unknowns only (their own symbol)."""
+        n, S, l_ref, k_ref = self.n, self.S, self.l_ref, self.k_ref
+        y_sym = ca.MX.sym("y", 4 * n)
+        phi0_y, l_y, sig_y = y_sym[:n], y_sym[n:2 * n] * l_ref, y_sym[3 * n:] * S
+        off_y = self.theta_t0 - ca.sum1(phi0_y)
+        joints = chain_functions(n)["joints"](phi0_y, ca.vertcat(l_y, y_sym[2 * n:3 * n] * k_ref, phi0_y, off_y, 0))
+        joints = joints[:, 2:]  # the ends of segments 1..n
+        g_y = ca.vertcat(
+            (joints[0, :].T - centre.X(sig_y.T).T) / S,  # x̂_i^0 = X(σ_i)
+            (joints[1, :].T - centre.Y(sig_y.T).T) / S,  # ŷ_i^0 = Y(σ_i)
+            y_sym[3 * n:] - ca.vertcat(0, y_sym[3 * n:4 * n - 1]),  # σ_i − σ_{i−1} >= 0
+            ca.sum1(l_y) / S,  # Σl <= S
+        )
+        return y_sym, g_y
+
+    def _hessian(self, x, w_par, Phi, Wd, Td, y_sym, g_y) -> ca.Function:
+        """Exact Hessian of the Lagrangian (upper triangle), assembled from per-load blocks
+        (block-arrow sparsity) so that CasADi never has to detect the sparsity of an N·n-wide
+        Hessian (quadratic in N)."""
+        n, N, nN = self.n, self.N, self.nN
         lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", self.ng)
         theta = x[nN:nN + 3 * n]
-        consts = ca.DM([l_ref, k_ref, theta_t0, tau_ref, S, THETA_REF, N])
+        consts = ca.DM([self.l_ref, self.k_ref, self.theta_t0, self.tau_ref, self.S, THETA_REF, N])
         A, B, C = _load_hessian(n).map(N)(Phi, theta, Wd, Td, consts, lam_f, w_par)
         lam_y = ca.MX.sym("lam_y", self.ng)
         hg_fun = ca.Function("coupled_constraint_hessian", [y_sym, lam_y],
@@ -146,30 +159,19 @@ class FullCoupledNLP:
         Hg = hg_fun(x[nN:], lam_g)
         tail = Hg + ca.diagcat(ca.reshape(ca.sum2(C), 3 * n, 3 * n), ca.DM.zeros(n, n))
         H = block_arrow_upper(n, N, 3 * n, ca.vertcat(A, B), tail)  # φ couples with θ, not with σ
-        self.hess_lag = ca.Function("coupled_hess_lag", [x, w_par, lam_f, lam_g], [H],
-                                    ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
-        self.nlp = {"x": x, "p": w_par, "f": J, "g": g}
-        self.build_time = time.perf_counter() - t0
+        return ca.Function("coupled_hess_lag", [x, w_par, lam_f, lam_g], [H],
+                           ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
 
     def solver(self, tol, max_iter, max_wall_time, ipopt_options, custom_hessian=True):
-        opts = {
-            "error_on_fail": False,
-            "print_time": False,
-            "ipopt.print_level": 0,
-            "ipopt.sb": "yes",
-            "ipopt.tol": tol,
-            "ipopt.max_iter": int(max_iter),
-            # The start satisfies the constraints, some (σ_n = S; Σl = S for a straight member) on their
-            # bounds: push it into the interior by no more than round-off, not IPOPT's default 1 %.
-            "ipopt.bound_push": 1e-8, "ipopt.bound_frac": 1e-8,
-            "ipopt.slack_bound_push": 1e-8, "ipopt.slack_bound_frac": 1e-8,
-        }
+        """IPOPT on this NLP with the block-arrow Hessian, as :meth:`CoupledNLP.solver`.
+
+        The start satisfies the constraints, some (σ_n = S; Σl = S for a straight member) on their
+        bounds: it is pushed into the interior by no more than round-off, not IPOPT's default 1 %.
+        """
+        opts = ipopt_settings(tol, max_iter, max_wall_time, ipopt_options, bound_push=1e-8, bound_frac=1e-8,
+                              slack_bound_push=1e-8, slack_bound_frac=1e-8)
         if custom_hessian:
             opts["hess_lag"] = self.hess_lag
-        if max_wall_time is not None:
-            opts["ipopt.max_wall_time"] = max_wall_time
-        for key, value in (ipopt_options or {}).items():
-            opts[f"ipopt.{key}"] = value
         return ca.nlpsol("prb_coupled", "ipopt", self.nlp, opts)
 
     def unpack(self, xs: np.ndarray):

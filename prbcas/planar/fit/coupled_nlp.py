@@ -41,6 +41,7 @@ import casadi as ca
 import numpy as np
 
 from .. import BatchSolution, Beam
+from .coupled_options import HESSIANS, ipopt_settings
 from .coupled_terms import THETA_REF, load_terms, torque_scale
 
 #: Arc-length samples of the unloaded centreline through which the cubic B-spline c(σ) is fitted.
@@ -50,7 +51,8 @@ K_MIN_REL = 1e-3
 L_MIN_REL = 0.05
 #: Default upper bound of k in units of k_ref (Section III's "proper upper bounds").
 K_MAX_REL = 1e3
-HESSIANS = ("exact", "gauss-newton")
+__all__ = ["CoupledNLP", "Centreline", "chord_geometry", "block_arrow_upper", "HESSIANS", "CENTRELINE_POINTS",
+           "K_MIN_REL", "L_MIN_REL", "K_MAX_REL"]
 
 
 class Centreline:
@@ -248,23 +250,14 @@ class CoupledNLP:
                            ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
 
     def solver(self, tol: float, max_iter: int, max_wall_time: float | None = None,
-               ipopt_options: dict | None = None, custom_hessian: bool = True):
-        """IPOPT on this NLP with the structured Hessian (``custom_hessian=False``: CasADi's own, for tests)."""
-        opts = {
-            "error_on_fail": False,
-            "print_time": False,
-            "ipopt.print_level": 0,
-            "ipopt.sb": "yes",
-            "ipopt.tol": tol,
-            "ipopt.max_iter": int(max_iter),
-            "ipopt.obj_scaling_factor": 1.0 / self.objective_scale,
-        }
+               ipopt_options=None, custom_hessian: bool = True):
+        """IPOPT on this NLP with the structured Hessian (``custom_hessian=False``: CasADi's own, for tests);
+        the settings of :func:`~prbcas.planar.fit.coupled_options.ipopt_settings`, the objective scaled
+        by 1/:attr:`objective_scale`."""
+        opts = ipopt_settings(tol, max_iter, max_wall_time, ipopt_options,
+                              obj_scaling_factor=1.0 / self.objective_scale)
         if custom_hessian:
             opts["hess_lag"] = self.hess_lag
-        if max_wall_time is not None:
-            opts["ipopt.max_wall_time"] = max_wall_time
-        for key, value in (ipopt_options or {}).items():
-            opts[f"ipopt.{key}"] = value
         return ca.nlpsol("prb_coupled", "ipopt", self.nlp, opts)
 
     def pack(self, Phi: np.ndarray, sigma: np.ndarray, k: np.ndarray) -> np.ndarray:
