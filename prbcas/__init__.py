@@ -22,7 +22,7 @@ prbcas.core.status (the Status enum), prbcas.core.continuation (the one load hom
 from . import moved as _moved
 from . import spatial  # the spatial sibling: prbcas.spatial.Rod, solve_rod, fit_prb, ...
 from .core.executors import DaskExecutor, ProcessExecutor, SerialExecutor
-from .core.options import ChainOptions, ContinuumOptions, IpoptOptions, NewtonOptions
+from .core.options import ChainOptions, ContinuumOptions, IpoptOptions, NewtonOptions, RodNewtonOptions, RodOptions
 from .core.status import Status
 from .estimation import estimate_wrench_from_shape, estimate_wrench_from_tip, observability
 from .io.config import ConfigError, load_config
@@ -31,7 +31,7 @@ from .io.mjcf import to_mjcf
 from .io.urdf import to_urdf
 from .planar import BatchSolution, Beam, BeamSolution, Mesh
 from .planar.chain import Equilibrium, PRBModel, SingularConfigurationError, UnobservableWrenchWarning
-from .planar.fit import FitError, FitWarning, chen_3r, fit_prb, fit_prb_coupled, howell_1r, su_3r
+from .planar.fit import CoupledOptions, FitError, FitWarning, chen_3r, fit_prb, fit_prb_coupled, howell_1r, su_3r
 from .planar.loads import LoadSet
 from .planar.mesh_choice import coarsest_mesh
 from .planar.metrics import evaluate
@@ -48,7 +48,8 @@ __all__ = [
     "SerialExecutor", "ProcessExecutor", "DaskExecutor", "to_mjcf", "to_urdf",
     "Status", "ContinuumOptions", "NewtonOptions", "IpoptOptions", "ChainOptions", "FitError", "FitWarning",
     "estimate_wrench_from_shape", "estimate_wrench_from_tip", "observability", "spatial",
-    "SingularConfigurationError", "UnobservableWrenchWarning", "coarsest_mesh",
+    "SingularConfigurationError", "UnobservableWrenchWarning", "coarsest_mesh", "CoupledOptions", "RodOptions",
+    "RodNewtonOptions",
 ]
 
 

@@ -6,7 +6,7 @@ The sibling of the planar pipeline: :class:`Rod` and :class:`SpatialLoadSet` →
 errors (:func:`evaluate`).
 """
 
-from ..core.options import RodOptions
+from ..core.options import RodNewtonOptions, RodOptions
 from .chain import SpatialEquilibrium, SpatialPRBModel, spatial_chain_functions
 from .fit import fit_prb
 from .loads import SpatialLoadSet, sphere_directions
@@ -19,4 +19,4 @@ _register_robot_writers()
 
 __all__ = ["Rod", "SpatialLoadSet", "sphere_directions", "RodSolution", "RodBatchSolution", "solve_rod",
            "solve_rods", "SpatialPRBModel", "SpatialEquilibrium", "spatial_chain_functions", "fit_prb",
-           "evaluate", "RodOptions"]
+           "evaluate", "RodOptions", "RodNewtonOptions"]

@@ -52,7 +52,7 @@ class Equilibrium:
     residual : ndarray (N,) or float
         Relative residual ‖K(φ−φ0) − Jᵀw‖∞ / (max k·(1 + ‖φ−φ0‖∞) + ‖Jᵀw‖∞).
     tip : ndarray (N, 3) or (3,)
-        Tip pose p̂(φ).
+        Tip pose p̂(φ); ``tip_position`` is its [x, y].
     stable : ndarray of bool (N,) or bool
         Whether the Hessian of the chain's potential, K − ∂(Jᵀw)/∂φ, is positive definite there
         (and the residual check passed).
@@ -69,6 +69,11 @@ class Equilibrium:
     stable: np.ndarray
     status: list = field(default_factory=list)
     energy: np.ndarray | float = 0.0
+
+    @property
+    def tip_position(self) -> np.ndarray:
+        """Tip position [x, y] (mm) of :attr:`tip` (the name the spatial chain's result uses)."""
+        return self.tip[..., :2]
 
 
 def chain_arrays(model) -> ChainArrays:
