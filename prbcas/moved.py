@@ -63,6 +63,8 @@ MOVED = {
     "prbcas.fit.joints": "prbcas.planar.fit.joints",
     "prbcas.spatial.rod": "prbcas.spatial.member",
     "prbcas.spatial.results": "prbcas.spatial.solution",
+    "prbcas.spatial.command": "prbcas.cli.spatial",
+    "prbcas.estimation.command": "prbcas.cli.estimate",
 }
 
 

@@ -1,4 +1,4 @@
-"""The spatial member on the command line (prbcas.spatial.command, the functions prbcas.cli calls)."""
+"""The spatial member on the command line (prbcas.cli.spatial, the spatial halves of the prbcas subcommands)."""
 
 import argparse
 import json
@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 import prbcas
+from prbcas.cli import spatial as command
 from prbcas.io.config import ConfigError
-from prbcas.spatial import Rod, command, solve_rod
+from prbcas.spatial import Rod, solve_rod
 from prbcas.spatial.export import read_spatial_model
 
 CONFIG = """

@@ -1,7 +1,7 @@
 """``prbcas estimate CONFIG --points FILE.csv | --curvatures FILE.csv [--sigma S] [--model MODEL.json]``.
 
 Prints JSON on stdout: the wrench, its standard deviations and covariance, the fit residual, the
-status. CSV files have a header row:
+status (:func:`prbcas.estimation.estimate_wrench_from_shape`). CSV files have a header row:
 
 * points: columns ``x,y`` (mm) and optionally ``s`` (mm, the arc length of each point when known);
 * curvatures: columns ``s,kappa`` (mm, 1/mm).
@@ -17,7 +17,10 @@ import math
 import sys
 from pathlib import Path
 
-from .shape import estimate_wrench_from_shape
+from ..estimation.shape import estimate_wrench_from_shape
+from ..io.config import load_config
+from ..io.export import dumps, read_model
+from .common import EXIT_FAILED, EXIT_OK, positive_float
 
 _POINT_COLUMNS = ({"x", "y"}, {"x", "y", "s"})
 _CURVATURE_COLUMNS = ({"s", "kappa"},)
@@ -56,46 +59,31 @@ def read_csv_columns(path, allowed: tuple, what: str) -> dict:
     return cols
 
 
-def _cmd_estimate(args) -> int:
-    from ..io.config import load_config
-    from ..io.export import dumps, read_model
-
+def run(args) -> int:
+    """``prbcas estimate``: the wrench from the observed shape, as JSON; exit code 1 if it did not converge."""
     cfg = load_config(args.config)
     model = read_model(args.model) if args.model else None
     method = "prb" if model is not None else "continuum"
+    mesh = None if model is not None else cfg.mesh
     if args.points:
         c = read_csv_columns(args.points, _POINT_COLUMNS, "points")
         pts = list(zip(c["x"], c["y"]))
-        est = estimate_wrench_from_shape(cfg.beam, pts, c.get("s"), args.sigma, method=method, model=model,
-                                         mesh=None if model is not None else cfg.mesh)
+        est = estimate_wrench_from_shape(cfg.beam, pts, c.get("s"), args.sigma, method=method, model=model, mesh=mesh)
     else:
         c = read_csv_columns(args.curvatures, _CURVATURE_COLUMNS, "curvatures")
         est = estimate_wrench_from_shape(cfg.beam, curvatures=c["kappa"], curvature_s=c["s"],
-                                         sigma_curvature=args.sigma, method=method, model=model,
-                                         mesh=None if model is not None else cfg.mesh)
+                                         sigma_curvature=args.sigma, method=method, model=model, mesh=mesh)
     out = est.to_dict()
     out["units"] = {"wrench": ["N", "N", "N*mm"], "residual": "weighted RMS (1 = residual at the noise level)"}
     sys.stdout.write(dumps(out))
     if not est.success:
         print(f"prbcas: the estimate did not converge: {est.status} ({est.message})", file=sys.stderr)
-        return 1
-    return 0
+        return EXIT_FAILED
+    return EXIT_OK
 
 
-def _positive_float(text: str) -> float:
-    import argparse
-
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}") from None
-    if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"must be a positive finite number, got {text!r}")
-    return v
-
-
-def add_estimate_parser(subparsers, parents=()):
-    """Register ``estimate`` on the ``prbcas`` subparsers (one call from :func:`prbcas.cli.build_parser`)."""
+def add_parser(subparsers, parents=()):
+    """Register ``estimate`` on the ``prbcas`` subparsers; returns its parser."""
     p = subparsers.add_parser(
         "estimate", parents=list(parents), help="tip wrench from an observed shape, with its uncertainty (JSON)",
         description="Estimate the tip wrench of CONFIG's member from observed centreline points (columns "
@@ -106,8 +94,12 @@ def add_estimate_parser(subparsers, parents=()):
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--points", metavar="FILE.csv", help="observed points: columns x,y (mm) [,s (mm)]")
     src.add_argument("--curvatures", metavar="FILE.csv", help="observed curvatures: columns s (mm), kappa (1/mm)")
-    p.add_argument("--sigma", type=_positive_float, metavar="S",
+    p.add_argument("--sigma", type=positive_float, metavar="S",
                    help="noise standard deviation (mm for points, 1/mm for curvatures); default: from the residual")
     p.add_argument("--model", metavar="MODEL.json", help="a PRB model from 'prbcas fit': use the PRB estimator")
-    p.set_defaults(func=_cmd_estimate)
+    p.set_defaults(func=run)
     return p
+
+
+#: The name :mod:`prbcas.estimation.command` (this module's old path) registered the parser under.
+add_estimate_parser = add_parser

@@ -1,0 +1,7 @@
+"""``python -m prbcas.cli ...``: the ``prbcas`` command (:func:`prbcas.cli.main`)."""
+
+import sys
+
+from prbcas.cli import main
+
+sys.exit(main())
