@@ -107,3 +107,36 @@ def test_the_prbcas_command_dispatches_spatial_configs_and_models(config, tmp_pa
     capsys.readouterr()
     assert main(["export", str(out / "prb_n2.json"), "--out", str(tmp_path / "x"), "--format", "mjcf", "-q"]) == 0
     assert (tmp_path / "x" / "prb_model.xml").exists()
+
+
+IN_PLANE = CONFIG.replace("fz = [0.0, 0.005, 2]\nmx = [0.0, 0.1, 2]\n", "").replace("dof = [2, 3]", "dof = 2")
+
+
+def test_a_spatial_fit_without_an_answer_exits_1_with_the_libraries_reason(tmp_path, capsys):
+    """In-plane loads deflect no joint about d1 nor in twist: Eq. (14) has no stiffness for those axes.
+
+    The reference is the library's own refusal for the same rod and loads; the command reports it as a
+    failed fit (exit 1, like a failed solve), without the API-only ``undetermined=`` hint, and writes nothing.
+    """
+    config = tmp_path / "in_plane.toml"
+    config.write_text(IN_PLANE)
+    loads = prbcas.spatial.SpatialLoadSet.grid(fy=(-0.005, 0.005, 3))
+    with pytest.raises(ValueError, match="no load deflects joint 1 bend_d1, joint 1 twist"):
+        prbcas.spatial.fit_prb(Rod(27.0, 88.0, 66.0, curvature=1 / 27), loads, dof=2, mesh=prbcas.Mesh(8, 4))
+    from prbcas.cli import main
+
+    assert main(["fit", str(config), "--out", str(tmp_path / "out"), "-q"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("prbcas: the fit failed: no load deflects joint 1 bend_d1"), err
+    assert err[0].endswith("; nothing written") and "undetermined" in err[0] and "undetermined=" not in err[0]
+    assert not (tmp_path / "out").exists()
+
+
+def test_chord_links_are_refused_for_a_spatial_member(config, tmp_path, capsys):
+    from prbcas.cli import main
+
+    assert main(["fit", str(config), "--links", "chord", "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("prbcas: error: --links chord applies to planar members only"), err
+    assert "rod.toml" in err[0] and "solving" not in err[0]
+    assert not (tmp_path / "out").exists()

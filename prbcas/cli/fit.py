@@ -32,6 +32,7 @@ from ..spatial.solve import solve_rods
 from .common import (
     EXIT_FAILED,
     EXIT_OK,
+    UsageError,
     add_solver_option,
     dof_count,
     is_spatial_config,
@@ -42,6 +43,9 @@ from .common import (
     version,
     write_all,
 )
+
+#: The library's hint about an argument of :func:`prbcas.spatial.fit_prb` that a config has no key for.
+_API_ONLY_HINT = ", or pass undetermined='continuum'"
 
 
 def add_parser(subparsers, parents) -> None:
@@ -111,14 +115,20 @@ def planar(args) -> int:
 
 def spatial(args) -> int:
     """Fit, evaluate and write the spatial models of a ``[member] kind = "spatial"`` config."""
+    if getattr(args, "links", None) == "chord":
+        raise UsageError(f"--links chord applies to planar members only: {args.config} describes a spatial member, "
+                         "whose PRB links are the arc lengths between its joints; drop --links")
     cfg = load_spatial_config(args.config)
     dofs, names, out = _prepare(args, cfg)
     say(args, f"prbcas: solving {len(cfg.loads)} loads on {cfg.rod!r}")
     sol = solve_rods(cfg.rod, cfg.loads, mesh=cfg.mesh, solver=cfg.solver)
     if sol.n_failed == len(sol):
         return _all_failed(sol, f"{sol.status[0]}")
-    models = spatial_fit.fit_prb(cfg.rod, dof=dofs if cfg.lengths is None else dofs[0], lengths=cfg.lengths,
-                                 solution=sol)
+    try:
+        models = spatial_fit.fit_prb(cfg.rod, dof=dofs if cfg.lengths is None else dofs[0], lengths=cfg.lengths,
+                                     solution=sol)
+    except ValueError as exc:  # FitError included: no answer for these loads (the input was checked above)
+        return _fit_failed(exc)
     models = models if isinstance(models, list) else [models]
     # every model evaluated before any file is written, so a failure leaves no half-written set
     evaluated = [(n, model, spatial_metrics.evaluate(model, cfg.rod, solution=sol)) for n, model in zip(dofs, models)]
@@ -152,7 +162,7 @@ def _all_failed(sol, status: str) -> int:
 
 
 def _fit_failed(exc: Exception) -> int:
-    report(f"the fit failed: {one_line(exc)}; nothing written")
+    report(f"the fit failed: {one_line(exc).replace(_API_ONLY_HINT, '')}; nothing written")
     return EXIT_FAILED
 
 
