@@ -144,3 +144,31 @@ def test_fit_table_counts_the_loads_left_out(tmp_path, capsys):
     doc = json.loads((tmp_path / "out" / "prb_n3.json").read_text())
     assert doc["counts"]["n_failed_continuum"] == len(expected)
     assert "UnobservableWrenchWarning" not in out.err and "prbcas: warning (3-DoF)" in out.err
+
+
+def test_reproduce_quiet_still_says_where_the_outputs_went(fake_checkout, capsys, monkeypatch):
+    monkeypatch.chdir(fake_checkout.parent)
+    assert cli.main(["reproduce", "ctr", "--quick", "-q"]) == cli.EXIT_OK
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["prbcas: ctr: tables in studies/results/quick/, figures in studies/results/quick/figures/"]
+    assert (fake_checkout / "results" / "quick" / "table_fake.md").is_file()
+
+
+SPATIAL_CONFIG = '[member]\nkind = "spatial"\nlength = 27.0\nEI = 88.0\nGJ = 66.0\n[loads]\nkind = "grid"\nfy = 0.001\n'
+
+
+def test_estimate_says_it_is_planar_only_for_a_spatial_config_or_model(straight_config, tmp_path, capsys):
+    from prbcas.spatial.chain import SpatialPRBModel
+    from prbcas.spatial.export import write_spatial_model
+
+    points = tmp_path / "pts.csv"
+    points.write_text("x,y\n10,0\n20,0\n27,0\n")
+    rod = tmp_path / "rod.toml"
+    rod.write_text(SPATIAL_CONFIG)
+    model = write_spatial_model(SpatialPRBModel([13.5, 13.5], np.ones((2, 3)), np.zeros((2, 3))), tmp_path / "m.json")
+    for argv, what in ([rod], "rod.toml"), ([straight_config, "--model", model], "m.json"):
+        code = cli.main(["estimate", *map(str, argv), "--points", str(points)])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert code == cli.EXIT_USAGE and len(err) == 1, err
+        assert err[0].startswith(f"prbcas: error: {tmp_path / what}: estimation from shape") and "planar only" in err[0]
+        assert "unknown key" not in err[0]

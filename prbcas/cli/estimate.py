@@ -7,7 +7,8 @@ status (:func:`prbcas.estimation.estimate_wrench_from_shape`). CSV files have a 
 * curvatures: columns ``s,kappa`` (mm, 1/mm).
 
 A bad file (missing, empty, wrong columns, a non-numeric or non-finite value) raises a ValueError
-with one line naming the file, the row and what is allowed; the CLI turns it into exit code 2.
+with one line naming the file, the row and what is allowed; the CLI turns it into exit code 2, as
+it does a spatial config or model file (estimation from shape is planar only).
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from pathlib import Path
 from ..estimation.shape import estimate_wrench_from_shape
 from ..io.config import load_config
 from ..io.export import dumps, read_model
-from .common import EXIT_FAILED, EXIT_OK, positive_float
+from .common import EXIT_FAILED, EXIT_OK, UsageError, is_spatial_config, is_spatial_model, positive_float
 
 _POINT_COLUMNS = ({"x", "y"}, {"x", "y", "s"})
 _CURVATURE_COLUMNS = ({"s", "kappa"},)
@@ -61,6 +62,7 @@ def read_csv_columns(path, allowed: tuple, what: str) -> dict:
 
 def run(args) -> int:
     """``prbcas estimate``: the wrench from the observed shape, as JSON; exit code 1 if it did not converge."""
+    _check_planar(args)
     cfg = load_config(args.config)
     model = read_model(args.model) if args.model else None
     method = "prb" if model is not None else "continuum"
@@ -80,6 +82,16 @@ def run(args) -> int:
         print(f"prbcas: the estimate did not converge: {est.status} ({est.message})", file=sys.stderr)
         return EXIT_FAILED
     return EXIT_OK
+
+
+def _check_planar(args) -> None:
+    """Refuse a spatial config or model file in one line: estimation from shape is planar only."""
+    if is_spatial_config(args.config):
+        raise UsageError(f"{args.config}: estimation from shape (prbcas estimate) is planar only, and this config "
+                         'describes a spatial member ([member] kind = "spatial"); give a [beam] config')
+    if args.model and is_spatial_model(args.model):
+        raise UsageError(f"{args.model}: estimation from shape (prbcas estimate) is planar only, and this is a "
+                         'spatial model file ("kind": "spatial-prb"); give a planar model from \'prbcas fit\'')
 
 
 def add_parser(subparsers, parents=()):

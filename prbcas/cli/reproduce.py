@@ -3,11 +3,12 @@
 Runs the study scripts of the checkout's ``studies/`` folder through the registry
 :mod:`prbcas.reproduce` (which study is which script, how each is loaded and run, where its tables
 and figures go). Exit code 1 when a study failed (the others still run); 2 for a missing studies
-folder or script.
+folder or script. With ``--quiet`` only failures and, at the end, where the outputs went are shown.
 """
 
 from __future__ import annotations
 
+import importlib.util
 import sys
 from pathlib import Path
 
@@ -45,7 +46,23 @@ def run(args) -> int:
         check_writable_dir(args.out)
     with registry.studies_output(args.out):
         failed = registry.run_studies(names, paths, args.quick, show_progress(args), lambda t: say(args, t))
+        if args.quiet:  # the notes above were silent: say once where the outputs went
+            _say_where(folder, [n for n in names if n not in failed and _runnable(n)], args.quick)
     if failed:
         print(f"prbcas: {len(failed)} of {len(names)} studies failed: {', '.join(failed)}", file=sys.stderr)
         return EXIT_FAILED
     return EXIT_OK
+
+
+def _runnable(name: str) -> bool:
+    """False for a study the registry skips, one whose optional extra is not installed."""
+    return all(importlib.util.find_spec(m) is not None for m in registry.STUDY_NEEDS.get(name, ()))
+
+
+def _say_where(folder: Path, done: list, quick: bool) -> None:
+    """One line: where the tables and figures of the studies that ran went (nothing if none ran)."""
+    where = registry.output_dirs(folder, quick) if done else None
+    if where is not None:
+        label = done[0] if len(done) == 1 else f"{len(done)} studies"
+        print(f"prbcas: {label}: tables in {registry.shown(where[0])}, figures in {registry.shown(where[1])}",
+              file=sys.stderr)
