@@ -90,20 +90,7 @@ def planar(args) -> int:
     for model in models:
         if "fit_warning" in model.info:
             report(f"warning: {model.info['fit_warning']}")
-    iterator = zip(dofs, models)
-    if show_progress(args):
-        from tqdm import tqdm
-
-        iterator = tqdm(list(iterator), desc="evaluate", unit="model", leave=False, file=sys.stderr)
-    notes: dict = {}
-    evaluated = []
-    for n, model in iterator:
-        with warnings.catch_warnings(record=True) as caught:  # shown once each, as prbcas lines, below the table
-            warnings.simplefilter("always")
-            errs = cli.evaluate(model, cfg.beam, solution=sol)
-        for w in caught:
-            notes.setdefault(str(w.message), []).append(n)
-        evaluated.append((n, model, errs))
+    evaluated, notes = _evaluate_planar(args, cfg, sol, dofs, models)
     write_all(args, out, {names[n]: dumps(model_document(model, **_planar_extra(cfg, errs))).encode()
                           for n, model, errs in evaluated})
     print(_planar_table([(n, model, errs, out / names[n]) for n, model, errs in evaluated]))
@@ -137,6 +124,25 @@ def spatial(args) -> int:
     print(_spatial_table([(n, model, errs, out / names[n]) for n, model, errs in evaluated]))
     return _report_failures(sol, [(n, errs["n_failed_equilibrium"], errs["n_loads"] - errs["n_failed_continuum"])
                                   for n, _, errs in evaluated], "joint")
+
+
+def _evaluate_planar(args, cfg, sol, dofs, models) -> tuple[list, dict]:
+    """[(DoF, model, its Eq. 16 errors)] and the warnings raised meanwhile, text -> the DoFs that raised it."""
+    iterator = zip(dofs, models)
+    if show_progress(args):
+        from tqdm import tqdm
+
+        iterator = tqdm(list(iterator), desc="evaluate", unit="model", leave=False, file=sys.stderr)
+    notes: dict = {}
+    evaluated = []
+    for n, model in iterator:
+        with warnings.catch_warnings(record=True) as caught:  # shown once each, as prbcas lines, below the table
+            warnings.simplefilter("always")
+            errs = cli.evaluate(model, cfg.beam, solution=sol)
+        for w in caught:
+            notes.setdefault(str(w.message), []).append(n)
+        evaluated.append((n, model, errs))
+    return evaluated, notes
 
 
 # -- the steps both member kinds take ----------------------------------------------------------------
