@@ -25,10 +25,11 @@ from .core.executors import DaskExecutor, ProcessExecutor, SerialExecutor
 from .core.options import ChainOptions, ContinuumOptions, IpoptOptions, NewtonOptions
 from .core.status import Status
 from .estimation import estimate_wrench_from_shape, estimate_wrench_from_tip, observability
-from .io.config import ConfigError, load_config
+from .io.config_reader import ConfigError
 from .io.export import export_model, read_model, write_model
 from .io.mjcf import to_mjcf
 from .io.urdf import to_urdf
+from .planar.config import load_config
 from .planar import BatchSolution, Beam, BeamSolution, Mesh
 from .planar.chain import Equilibrium, PRBModel, SingularConfigurationError, UnobservableWrenchWarning
 from .planar.fit import FitError, FitWarning, chen_3r, fit_prb, fit_prb_coupled, howell_1r, su_3r

@@ -63,6 +63,7 @@ MOVED = {
     "prbcas.fit.joints": "prbcas.planar.fit.joints",
     "prbcas.spatial.rod": "prbcas.spatial.member",
     "prbcas.spatial.results": "prbcas.spatial.solution",
+    "prbcas.io.rigid_chain": "prbcas.planar.robot_layout",
 }
 
 

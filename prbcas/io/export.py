@@ -1,28 +1,25 @@
-"""Export of a fitted PRB model: CasADi ``.casadi`` files, generated C with a header, and JSON.
+"""Export of a fitted PRB model, of either kind: CasADi ``.casadi`` files, generated C with a header, JSON.
 
-A PRB model earns its keep inside a controller or a force estimator running at kHz rates. This module
-freezes a :class:`~prbcas.planar.chain.model.PRBModel` into four CasADi Functions of the joint angles alone, with
-the model's numbers (l, k, φ0, φ_{n+1}, l0) embedded as constants:
+A PRB model earns its keep inside a controller or a force estimator running at kHz rates. Its member
+kind's module says which CasADi Functions of the joint coordinates alone it freezes, with the model's
+numbers embedded as constants (:mod:`prbcas.planar.export`: ``prb_fk``, ``prb_jacobian``,
+``prb_equilibrium_residual``, ``prb_cartesian_stiffness``; :mod:`prbcas.spatial.export`: the ``sprb_*``
+Functions), through a :class:`~prbcas.io.kinds.ModelKind`. This module writes them the same way for
+every kind: as serialised ``.casadi`` files (``casadi.Function.load`` reads them back, also from C++ or
+MATLAB) and as C code in one ``<c_name>.c`` with its ``<c_name>.h`` (``casadi.CodeGenerator``,
+CasADi's calling convention ``f(arg, res, iw, w, mem)`` with the ``f_work`` size query).
+:func:`export_model`, :func:`write_model` and :func:`read_model` dispatch on the model's type (the
+file's ``"kind"`` when reading): a :class:`~prbcas.PRBModel` (the default) or a registered kind such as
+:class:`~prbcas.spatial.SpatialPRBModel`.
 
-``prb_fk``                    φ[n] → p̂ = [x̂_n, ŷ_n, θ̂_{n+1}] [3]                       (Eq. 5-6)
-``prb_jacobian``              φ[n] → J = ∂p̂/∂φ [3×n], dense, column-major              (AD of Eq. 6)
-``prb_equilibrium_residual``  φ[n], w[3] → K(φ − φ0) − J(φ)ᵀw [n]                      (Eq. 7, 9)
-``prb_cartesian_stiffness``   φ[n] → K_c = (J K⁻¹ Jᵀ)⁻¹ [3×3], all NaN where singular  (n >= 3)
-
-Each is built from :func:`prbcas.planar.chain.symbolic.chain_functions` by calling the symbolic chain with ``par`` fixed
-to :attr:`PRBModel.parameters` (never by hand-differentiating), and written both as a serialised
-``.casadi`` file (``casadi.Function.load`` reads it back, also from C++ or MATLAB) and as C code in one
-``prb_model.c`` with its ``prb_model.h`` (``casadi.CodeGenerator``, CasADi's calling convention
-``f(arg, res, iw, w, mem)`` with the ``f_work`` size query).
-
-The JSON model file (written by ``prbcas fit``, read by ``prbcas export``) is the dictionary of
-:meth:`PRBModel.to_dict` plus provenance; :func:`write_json` writes it canonically (sorted keys, no
-timestamps) so that repeated fits give byte-identical files. Every file is written atomically, and an
-export is all files or none (:mod:`prbcas.io.files`): the files are written into a staging folder,
-each ``.casadi`` file is loaded back with ``casadi.Function.load`` and evaluated, the C code checked to
-be complete, and only then are they swapped in; a failed or interrupted export leaves the previous
-files untouched. Model files larger than :data:`prbcas.core.limits.MAX_MODEL_FILE_BYTES`, nested deeper
-than :data:`prbcas.core.limits.MAX_NESTING` or with more than :data:`prbcas.core.limits.MAX_DOF` joints are
+The JSON model file (written by ``prbcas fit``, read by ``prbcas export``) is the model's dictionary
+plus provenance; :func:`write_json` writes it canonically (sorted keys, no timestamps) so that repeated
+fits give byte-identical files. Every file is written atomically, and an export is all files or none
+(:mod:`prbcas.io.files`): the files are written into a staging folder, each ``.casadi`` file is loaded
+back with ``casadi.Function.load`` and evaluated, the C code checked to be complete, and only then are
+they swapped in; a failed or interrupted export leaves the previous files untouched. Model files larger
+than :data:`prbcas.core.limits.MAX_MODEL_FILE_BYTES`, nested deeper than
+:data:`prbcas.core.limits.MAX_NESTING` or with more than :data:`prbcas.core.limits.MAX_DOF` joints are
 refused.
 """
 
@@ -40,20 +37,21 @@ import casadi as ca
 import numpy as np
 
 from ..core.limits import MAX_DOF, MAX_MODEL_FILE_BYTES, MAX_NESTING, nesting_depth
-from ..planar.chain import PRBModel, chain_functions
-from ..planar.chain.observability import SINGULAR_RCOND, rcond_symbolic
-from ..planar.fit.joints import check_model_links
+from ..planar.export import (  # the planar chain's names, importable from here as before
+    C_NAME,
+    FUNCTION_NAMES,
+    export_file_names,
+    exported_functions,
+    model_document,
+)
+from ..planar.export import KIND as PLANAR
 from .files import atomic_write_bytes, atomic_write_text, check_output_dir, commit_files
+from .kinds import kind_of_document, kind_of_model
 
 __all__ = ["FUNCTION_NAMES", "C_NAME", "atomic_write_bytes", "atomic_write_text", "check_writable_dir", "dumps",
-           "write_json", "model_document", "write_model", "read_model", "exported_functions", "export_model",
-           "export_file_names", "commit_functions", "generated_c", "reload_check", "EXPORT_FORMATS", "ROBOT_FILES",
-           "robot_model_texts"]
-
-#: Names of the exported Functions, in the order they are written.
-FUNCTION_NAMES = ("prb_fk", "prb_jacobian", "prb_equilibrium_residual", "prb_cartesian_stiffness")
-#: Base name of the generated C source and header.
-C_NAME = "prb_model"
+           "write_json", "model_document", "write_model", "read_model", "read_model_document", "exported_functions",
+           "export_model", "export_file_names", "commit_functions", "generated_c", "reload_check", "EXPORT_FORMATS",
+           "ROBOT_FILES", "robot_model_texts"]
 
 
 # -- file writing (prbcas.io.files); the names stay importable from here ---------------------------
@@ -94,42 +92,24 @@ def write_json(path, document: dict) -> Path:
     return atomic_write_text(path, dumps(document))
 
 
-def model_document(model: PRBModel, **extra) -> dict:
-    """The JSON document of a model: :meth:`PRBModel.to_dict` merged with ``extra`` keys.
+def write_model(model, path, **extra) -> Path:
+    """Write a model (and ``extra`` provenance) as a JSON model file, atomically.
 
-    Wall-clock entries of ``model.info`` (``fit_time``) are dropped so the document depends only on
-    the inputs. ``extra`` keys must be among :attr:`PRBModel.PROVENANCE_KEYS`, so that every file
-    written can be read back by :func:`read_model`.
+    The document is its kind's (:func:`prbcas.planar.export.model_document` for a PRBModel,
+    :func:`prbcas.spatial.export.spatial_model_document` for a SpatialPRBModel).
     """
-    doc = model.to_dict()
-    doc["info"] = {k: v for k, v in doc.get("info", {}).items() if not k.endswith("_time")}
-    clash = sorted(set(extra) & set(doc))
-    if clash:
-        raise ValueError(f"extra keys {clash} would overwrite the model's own entries")
-    unknown = sorted(set(extra) - set(PRBModel.PROVENANCE_KEYS))
-    if unknown:
-        raise ValueError(f"extra keys {unknown} are not provenance keys of a model file; allowed are "
-                         f"{', '.join(PRBModel.PROVENANCE_KEYS)} (free-form data goes in the model's info)")
-    doc.update(extra)
-    return doc
+    return write_json(path, kind_of_model(model, PLANAR).document(model, **extra))
 
 
-def write_model(model: PRBModel, path, **extra) -> Path:
-    """Write a model (and ``extra`` provenance) as a JSON model file, atomically."""
-    return write_json(path, model_document(model, **extra))
-
-
-def read_model(path) -> PRBModel:
-    """Read a JSON model file (as written by ``prbcas fit`` or :func:`write_model`).
+def read_model_document(path):
+    """The parsed JSON of a model file, refused if unreadable, too large, not JSON or nested too deeply.
 
     Raises
     ------
     ValueError
         Naming the file, if it cannot be read, is larger than
-        :data:`~prbcas.core.limits.MAX_MODEL_FILE_BYTES`, is not JSON, nests deeper than
-        :data:`~prbcas.core.limits.MAX_NESTING`, or does not describe a PRB model
-        (:meth:`PRBModel.from_dict`: unknown keys, wrong types, more than
-        :data:`~prbcas.core.limits.MAX_DOF` joints, stiffness out of range).
+        :data:`~prbcas.core.limits.MAX_MODEL_FILE_BYTES`, is not JSON or nests deeper than
+        :data:`~prbcas.core.limits.MAX_NESTING`.
     """
     path = Path(path)
     try:
@@ -150,102 +130,32 @@ def read_model(path) -> PRBModel:
         raise ValueError(f"{path}: the JSON nests deeper than {MAX_NESTING} levels (too deep to read)") from None
     if nesting_depth(data) > MAX_NESTING:
         raise ValueError(f"{path}: the JSON nests deeper than {MAX_NESTING} levels; a model file nests 3")
-    try:
-        model = PRBModel.from_dict(data)
-        check_model_links(model)  # links and joint arc lengths (chord-link models need the latter)
-    except (ValueError, TypeError) as exc:
-        raise ValueError(f"{path}: not a PRB model: {exc}") from None
-    return model
+    return data
 
 
-# -- CasADi Functions with the model's numbers embedded ---------------------------------------------
-def exported_functions(model: PRBModel) -> dict:
-    """The model's CasADi Functions of φ (and w) alone, with its parameters embedded.
+def read_model(path):
+    """Read a JSON model file (as written by ``prbcas fit`` or :func:`write_model`).
 
-    Parameters
-    ----------
-    model : PRBModel
+    A file with ``"kind": "spatial-prb"`` gives a SpatialPRBModel (once :mod:`prbcas.spatial` is
+    imported, as ``import prbcas`` does); any other a PRBModel.
 
-    Returns
-    -------
-    dict of str → casadi.Function
-        Keyed by :data:`FUNCTION_NAMES`; ``prb_cartesian_stiffness`` only for ``model.dof >= 3``
-        (for fewer joints the 3×3 compliance J K⁻¹ Jᵀ is singular). All outputs are dense.
-
-    Notes
-    -----
-    ``prb_cartesian_stiffness`` is (J K⁻¹ Jᵀ)⁻¹, the stiffness of the springs seen at the tip
-    (:meth:`PRBModel.cartesian_stiffness` with ``wrench=None``); the load stiffness of a wrench
-    holding the chain at φ is not included. Where that inverse does not exist (a straight chain has
-    no axial compliance; the rank test of :mod:`prbcas.planar.chain.observability`, where
-    :meth:`PRBModel.cartesian_stiffness` raises) all 9 entries are NaN: that is the documented
-    flag (in C, ``isnan(K_c[0])``); it is never partly NaN or infinite otherwise.
+    Raises
+    ------
+    ValueError
+        Naming the file, if it cannot be read, is larger than
+        :data:`~prbcas.core.limits.MAX_MODEL_FILE_BYTES`, is not JSON, nests deeper than
+        :data:`~prbcas.core.limits.MAX_NESTING`, or does not describe a PRB model
+        (:meth:`PRBModel.from_dict`: unknown keys, wrong types, more than
+        :data:`~prbcas.core.limits.MAX_DOF` joints, stiffness out of range).
     """
-    if not isinstance(model, PRBModel):
-        raise ValueError(f"model must be a PRBModel, got {type(model).__name__}")
-    if model.dof > MAX_DOF:
-        raise ValueError(f"a {model.dof}-DoF model is too large to export; at most {MAX_DOF} joints "
-                         "(prbcas.core.limits.MAX_DOF)")
-    PRBModel.check_stiffness_range(model.stiffness)
-    n = model.dof
-    fns = chain_functions(n)
-    par = ca.DM(model.parameters)
-    phi = ca.SX.sym("phi", n)
-    w = ca.SX.sym("w", 3)
-    tip = fns["fk"](phi, par)
-    J = fns["jacobian"](phi, par)
-    residual = fns["residual"](phi, w, par)
-    out = {
-        "prb_fk": ca.Function("prb_fk", [phi], [ca.densify(tip)], ["phi"], ["tip"]),
-        "prb_jacobian": ca.Function("prb_jacobian", [phi], [ca.densify(J)], ["phi"], ["J"]),
-        "prb_equilibrium_residual": ca.Function(
-            "prb_equilibrium_residual", [phi, w], [ca.densify(residual)], ["phi", "w"], ["r"]
-        ),
-    }
-    if n >= 3:
-        k_inv = ca.diag(ca.DM(1.0 / model.stiffness))
-        compliance = ca.mtimes([J, k_inv, J.T])
-        # At a singular configuration (a straight chain: no axial compliance) the inverse does not
-        # exist: return NaN in all 9 entries, never a partial inf/NaN or round-off garbage (the rank
-        # test of prbcas.planar.chain.observability, the one PRBModel.cartesian_stiffness raises on).
-        regular = rcond_symbolic(J, model.total_length) >= SINGULAR_RCOND
-        K_c = ca.if_else(regular, ca.inv(compliance), ca.DM.nan(3, 3))
-        out["prb_cartesian_stiffness"] = ca.Function(
-            "prb_cartesian_stiffness", [phi], [ca.densify(K_c)], ["phi"], ["K_c"]
-        )
-    return out
+    data = read_model_document(path)
+    try:
+        return kind_of_document(data, PLANAR).from_document(data)
+    except (ValueError, TypeError) as exc:
+        raise ValueError(f"{Path(path)}: {exc}") from None
 
 
-def _c_preamble(model: PRBModel, names) -> str:
-    def vec(v):
-        return "[" + ", ".join(repr(float(x)) for x in v) + "]"
-
-    lines = [
-        "/* prbcas PRB model export: the model's numbers are embedded as constants.",
-        f" *   dof        = {model.dof}",
-        f" *   lengths    = {vec(model.lengths)} mm",
-        f" *   stiffness  = {vec(model.stiffness)} N*mm/rad",
-        f" *   phi0       = {vec(model.phi0)} rad",
-        f" *   tip_offset = {float(model.tip_offset)!r} rad, base_length = {float(model.base_length)!r} mm",
-        " * Functions (CasADi calling convention f(arg, res, iw, w, mem); sizes from f_work):",
-    ]
-    sigs = {
-        "prb_fk": "phi[n] -> tip[3] = [x, y, theta]",
-        "prb_jacobian": "phi[n] -> J[3*n], dense, column-major",
-        "prb_equilibrium_residual": "phi[n], w[3] = [fx, fy, m] -> K(phi - phi0) - J^T w [n]",
-        "prb_cartesian_stiffness": "phi[n] -> (J K^-1 J^T)^-1 [3*3], column-major; all NaN where singular",
-    }
-    lines += [f" *   {name}: {sigs[name]}" for name in names]
-    lines.append(" */")
-    return "\n".join(lines) + "\n"
-
-
-def export_file_names(dof: int) -> list:
-    """The files an export of a ``dof``-joint model writes (no stiffness Function below 3 joints)."""
-    names = [n for n in FUNCTION_NAMES if dof >= 3 or n != "prb_cartesian_stiffness"]
-    return [f"{n}.casadi" for n in names] + [f"{C_NAME}.c", f"{C_NAME}.h"]
-
-
+# -- CasADi Functions as .casadi files and C code ----------------------------------------------------
 def generated_c(fns: dict, c_name: str, preamble: str) -> tuple[bytes, bytes]:
     """``{c_name}.c`` (after ``preamble``) and ``{c_name}.h`` of Functions ``fns``, checked to be complete.
 
@@ -287,7 +197,7 @@ def reload_check(fns: dict):
     return verify
 
 
-def export_model(model: PRBModel, out_dir, extra_files: dict | None = None) -> dict:
+def export_model(model, out_dir, extra_files: dict | None = None) -> dict:
     """Write the model's exported Functions as ``.casadi`` files and as C code with a header.
 
     All files or none: they are written into a staging folder inside ``out_dir``, each ``.casadi``
@@ -297,9 +207,10 @@ def export_model(model: PRBModel, out_dir, extra_files: dict | None = None) -> d
 
     Parameters
     ----------
-    model : PRBModel
+    model : PRBModel or SpatialPRBModel
         At most :data:`prbcas.core.limits.MAX_DOF` joints, stiffness within
-        :meth:`PRBModel.check_stiffness_range`.
+        :meth:`PRBModel.check_stiffness_range`. The Functions are its kind's
+        (:func:`prbcas.planar.export.exported_functions`, :func:`prbcas.spatial.export.exported_functions`).
     out_dir : str or Path
         Destination directory (created if needed). Existing files of the same names are replaced;
         a ``prb_cartesian_stiffness.casadi`` of an earlier export is removed when the model has
@@ -313,7 +224,7 @@ def export_model(model: PRBModel, out_dir, extra_files: dict | None = None) -> d
     dict of str → Path
         ``{"prb_fk": .../prb_fk.casadi, ..., "prb_model.c": ..., "prb_model.h": ...}``. For a model
         with fewer than 3 joints ``prb_cartesian_stiffness`` is left out (see
-        :func:`exported_functions`).
+        :func:`prbcas.planar.export.exported_functions`).
 
     Raises
     ------
@@ -327,21 +238,21 @@ def export_model(model: PRBModel, out_dir, extra_files: dict | None = None) -> d
     The ``.casadi`` files are versioned by CasADi and load with the same minor version. The C file
     needs only ``<math.h>``: compile it with ``cc -O2 -c prb_model.c`` (link with ``-lm``).
     """
-    fns = exported_functions(model)
-    stale = [f"{n}.casadi" for n in FUNCTION_NAMES if n not in fns]
-    return commit_functions(out_dir, fns, C_NAME, _c_preamble(model, list(fns)), extra_files, stale)
+    kind = kind_of_model(model, PLANAR)
+    fns = kind.exported_functions(model)
+    stale = [f"{n}.casadi" for n in kind.function_names if n not in fns]
+    return commit_functions(out_dir, fns, kind.c_name, kind.c_preamble(model, list(fns)), extra_files, stale)
 
 
 def commit_functions(out_dir, fns: dict, c_name: str, preamble: str, extra_files: dict | None = None,
                      remove=()) -> dict:
     """Export CasADi Functions as ``.casadi`` files and one C file with header, all files or none.
 
-    The common writer of every model export (the planar chain here, the spatial chain in
-    :mod:`prbcas.spatial.export`): the destination is checked first, the C code is generated and
-    checked complete (:func:`generated_c`), then every file goes through one
-    :func:`prbcas.io.files.commit_files` swap in which each ``.casadi`` file is reloaded and evaluated
-    (:func:`reload_check`). ``extra_files`` (name → text or bytes) join the same swap; ``remove``
-    names stale files of an earlier export to delete in it.
+    The common writer of every model export (:func:`export_model`): the destination is checked first,
+    the C code is generated and checked complete (:func:`generated_c`), then every file goes through
+    one :func:`prbcas.io.files.commit_files` swap in which each ``.casadi`` file is reloaded and
+    evaluated (:func:`reload_check`). ``extra_files`` (name → text or bytes) join the same swap;
+    ``remove`` names stale files of an earlier export to delete in it.
 
     Returns
     -------
@@ -368,14 +279,13 @@ ROBOT_FILES = {"mjcf": "prb_model.xml", "urdf": "prb_model.urdf"}
 EXPORT_FORMATS = ("casadi", *ROBOT_FILES)
 
 
-def robot_model_texts(model: PRBModel, formats, units: str = "mm") -> dict:
+def robot_model_texts(model, formats, units: str = "mm") -> dict:
     """File name → text of the model in each requested rigid-robot format (MJCF, URDF), in memory.
 
     Built before anything is written, so that an export that cannot be built writes nothing.
     See :func:`prbcas.io.mjcf.to_mjcf` and :func:`prbcas.io.urdf.to_urdf` for the contents and ``units``.
     """
-    from .mjcf import to_mjcf  # the writers are imported only when asked for
-    from .urdf import to_urdf
+    from . import mjcf, urdf  # the writers are imported only when asked for
 
-    writers = {"mjcf": to_mjcf, "urdf": to_urdf}
+    writers = {"mjcf": mjcf.to_mjcf, "urdf": urdf.to_urdf}
     return {ROBOT_FILES[f]: writers[f](model, units) for f in formats if f in ROBOT_FILES}

@@ -1,9 +1,9 @@
 """TOML configuration of a spatial member, its spatial load set and the PRB fit (for the CLI).
 
-The spatial sibling of :mod:`prbcas.io.config`, with the same strict validation: every
-:class:`~prbcas.io.config.ConfigError` is one line naming the file, the key, the value and what is
-allowed (the checks are the planar reader's :class:`prbcas.io.config.ConfigReader`, with the
-spatial hints for missing keys)::
+The spatial sibling of :mod:`prbcas.planar.config`, with the same strict validation: every
+:class:`~prbcas.io.config_reader.ConfigError` is one line naming the file, the key, the value and
+what is allowed (the checks of :class:`prbcas.io.config_reader.ConfigReader`; ``[prb]``, ``[mesh]``
+and ``[solver]`` are read as in a planar config, by :mod:`prbcas.io.config_sections`)::
 
     [member]
     kind = "spatial"             # required: marks a spatial config
@@ -30,14 +30,23 @@ spatial hints for missing keys)::
 
 from __future__ import annotations
 
-import math
-import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
-from ..io.config import MAX_DOF, MAX_LOADS, SOLVERS, ConfigError, ConfigReader
-from ..io.config import REQUIRED_HINTS as PLANAR_HINTS
-from ..planar.collocation import Mesh
+from ..io.config_reader import ConfigError, ConfigReader, read_toml
+from ..io.config_sections import (
+    MESH_KEYS,
+    SOLVER_KEYS,
+    MemberConfig,
+    load_spec,
+    read_document,
+    read_load_kind,
+    read_load_ranges,
+    read_mesh,
+    read_name,
+    read_prb,
+    read_solver,
+)
 from .fit import check_lengths
 from .loads import COLUMNS, SpatialLoadSet
 from .member import Rod
@@ -46,8 +55,8 @@ SECTIONS = {
     "member": ("kind", "length", "EI", "GJ", "curvature", "name"),
     "loads": ("kind", "f", "directions", "m", "moment_axes", *COLUMNS),
     "prb": ("dof", "lengths"),
-    "mesh": ("intervals", "degree"),
-    "solver": ("solver",),
+    "mesh": MESH_KEYS,
+    "solver": SOLVER_KEYS,
 }
 LOAD_KINDS = {"spherical": ("f", "directions", "m", "moment_axes"), "grid": COLUMNS}
 #: What to give for a required entry, used in the "is missing" messages.
@@ -56,24 +65,81 @@ REQUIRED_HINTS = {
 }
 
 
-@dataclass
-class SpatialConfig:
-    """A validated spatial configuration (fields as :class:`prbcas.config.Config`, with a Rod)."""
+@dataclass(kw_only=True)
+class SpatialConfig(MemberConfig):
+    """A validated spatial configuration: the fields of :class:`~prbcas.io.config_sections.MemberConfig`
+    and ``rod``, a :class:`~prbcas.spatial.Rod`."""
 
-    source: str
     rod: Rod
-    loads: SpatialLoadSet
-    load_spec: dict
-    dof: list
-    lengths: list | None = None
-    mesh: Mesh = field(default_factory=Mesh)
-    solver: str = "newton"
 
 
 def is_spatial(data: dict) -> bool:
     """True for a parsed document with ``[member] kind = "spatial"``."""
     member = data.get("member") if isinstance(data, dict) else None
     return isinstance(member, dict) and member.get("kind") == "spatial"
+
+
+def _profiles(r: ConfigReader, key: str, value, sizes):
+    """One profile, or a list of ``sizes`` profiles (EI1, EI2; u1, u2, u3)."""
+    if isinstance(value, list):
+        if len(value) not in sizes:
+            r.fail(key, value, f"must be one profile or a list of {' or '.join(map(str, sizes))}")
+        return [r.profile(f"{key}[{i}]", v) for i, v in enumerate(value)]
+    return r.profile(key, value)
+
+
+def _read_member(r: ConfigReader, data: dict) -> Rod:
+    """``[member]``: kind = "spatial", length, EI (one or two), GJ, curvature (κ0 or u0) and name."""
+    mb = r.table(data["member"], "member", SECTIONS["member"])
+    for key in ("kind", "length", "EI", "GJ"):
+        if key not in mb:
+            raise ConfigError(f"{r.source}: member.{key} is missing; a spatial member needs kind = \"spatial\", "
+                              "length (mm), EI and GJ (N*mm^2)")
+    if mb["kind"] != "spatial":
+        r.fail("member.kind", mb["kind"], 'must be "spatial" in a spatial config')
+    length = r.number("member.length", mb["length"], positive=True)
+    EI = _profiles(r, "member.EI", mb["EI"], (2,))
+    GJ = r.profile("member.GJ", mb["GJ"])
+    curvature = _profiles(r, "member.curvature", mb.get("curvature", 0.0), (3,))
+    name = read_name(r, mb, "member.name")
+    try:
+        return Rod(length, EI, GJ, curvature=curvature, name=name)
+    except ValueError as exc:
+        text = str(exc)
+        key = next((f"member.{k}" for k in ("GJ", "EI", "curvature") if text.startswith(k)), "member")
+        r.fail(key, mb.get(key.split(".")[-1], mb), text)
+
+
+def _spherical_spec(r: ConfigReader, ld: dict) -> dict:
+    """The spherical load set's magnitudes f and m (>= 0), the direction count and moment_axes."""
+    if "f" not in ld or "directions" not in ld:
+        raise ConfigError(f"{r.source}: kind = \"spherical\" needs f (force magnitudes, N) and directions (a count)")
+    spec = {"f": r.load_range("loads.f", ld["f"]), "directions": r.integer("loads.directions", ld["directions"]),
+            "m": r.load_range("loads.m", ld.get("m", 0.0))}
+    axes = ld.get("moment_axes", True)
+    if not isinstance(axes, bool):
+        r.fail("loads.moment_axes", axes, "must be true or false")
+    spec["moment_axes"] = axes
+    for key in ("f", "m"):
+        v = spec[key]
+        if min(v[:2] if isinstance(v, tuple) else (v,)) < 0:
+            r.fail(f"loads.{key}", ld.get(key), "magnitudes must be >= 0 (the directions give the sign)")
+    return spec
+
+
+def _read_loads(r: ConfigReader, data: dict) -> tuple[SpatialLoadSet, dict]:
+    """``[loads]``: a spherical or grid (fx … mz) spatial load set, and its plain record."""
+    ld = r.table(data["loads"], "loads", SECTIONS["loads"], ("kind",))
+    kind = read_load_kind(r, ld, LOAD_KINDS, what="key")
+    if kind == "spherical":
+        spec, build = _spherical_spec(r, ld), SpatialLoadSet.spherical
+    else:
+        spec, build = read_load_ranges(r, ld, COLUMNS), SpatialLoadSet.grid
+    try:
+        loads = build(**spec)
+    except ValueError as exc:
+        r.fail("loads", ld, str(exc))
+    return loads, load_spec(kind, spec)
 
 
 def parse_spatial_config(data: dict, source: str = "<config>") -> SpatialConfig:
@@ -84,116 +150,21 @@ def parse_spatial_config(data: dict, source: str = "<config>") -> SpatialConfig:
     ConfigError
         On any unknown key, missing key, wrong type or out-of-range value.
     """
-    r = ConfigReader(source, hints={**PLANAR_HINTS, **REQUIRED_HINTS})
-    r.table(data, "", tuple(SECTIONS))
+    r = ConfigReader(source, REQUIRED_HINTS)
+    read_document(r, data, SECTIONS)
     for sec in ("member", "loads"):
         if sec not in data:
             raise ConfigError(f"{source}: [{sec}] is missing; a spatial config needs [member] (kind = \"spatial\", "
                               "length, EI, GJ) and [loads]")
-    mb = r.table(data["member"], "member", SECTIONS["member"])
-    for key in ("kind", "length", "EI", "GJ"):
-        if key not in mb:
-            raise ConfigError(f"{source}: member.{key} is missing; a spatial member needs kind = \"spatial\", "
-                              "length (mm), EI and GJ (N*mm^2)")
-    if mb["kind"] != "spatial":
-        r.fail("member.kind", mb["kind"], 'must be "spatial" in a spatial config')
-
-    def profiles(key, value, sizes):
-        if isinstance(value, list):
-            if len(value) not in sizes:
-                r.fail(key, value, f"must be one profile or a list of {' or '.join(map(str, sizes))}")
-            return [r.profile(f"{key}[{i}]", v) for i, v in enumerate(value)]
-        return r.profile(key, value)
-
-    length = r.number("member.length", mb["length"], positive=True)
-    EI = profiles("member.EI", mb["EI"], (2,))
-    GJ = r.profile("member.GJ", mb["GJ"])
-    curvature = profiles("member.curvature", mb.get("curvature", 0.0), (3,))
-    name = mb.get("name", Path(source).stem if source != "<config>" else "")
-    if not isinstance(name, str):
-        r.fail("member.name", name, "must be a string")
-    try:
-        rod = Rod(length, EI, GJ, curvature=curvature, name=name)
-    except ValueError as exc:
-        text = str(exc)
-        key = next((f"member.{k}" for k in ("GJ", "EI", "curvature") if text.startswith(k)), "member")
-        r.fail(key, mb.get(key.split(".")[-1], mb), text)
-
-    ld = r.table(data["loads"], "loads", SECTIONS["loads"], ("kind",))
-    kind = ld["kind"]
-    if kind not in LOAD_KINDS:
-        r.fail("loads.kind", kind, f"must be one of {', '.join(repr(k) for k in LOAD_KINDS)}")
-    for k in ld:
-        if k != "kind" and k not in LOAD_KINDS[kind]:
-            r.fail(f"loads.{k}", ld[k], f"not a key of kind = {kind!r}; allowed are {', '.join(LOAD_KINDS[kind])}")
-    if kind == "spherical":
-        if "f" not in ld or "directions" not in ld:
-            raise ConfigError(f"{source}: kind = \"spherical\" needs f (force magnitudes, N) and directions (a count)")
-        spec = {"f": r.load_range("loads.f", ld["f"]), "directions": r.integer("loads.directions", ld["directions"]),
-                "m": r.load_range("loads.m", ld.get("m", 0.0))}
-        axes = ld.get("moment_axes", True)
-        if not isinstance(axes, bool):
-            r.fail("loads.moment_axes", axes, "must be true or false")
-        spec["moment_axes"] = axes
-        for key in ("f", "m"):
-            v = spec[key]
-            if min(v[:2] if isinstance(v, tuple) else (v,)) < 0:
-                r.fail(f"loads.{key}", ld.get(key), "magnitudes must be >= 0 (the directions give the sign)")
-        build = SpatialLoadSet.spherical
-    else:
-        if not any(k in ld for k in COLUMNS):
-            raise ConfigError(f"{source}: [loads] gives none of {', '.join(COLUMNS)}; give at least one")
-        spec = {c: r.load_range(f"loads.{c}", ld.get(c, 0.0)) for c in COLUMNS}
-        count = math.prod(v[2] if isinstance(v, tuple) else 1 for v in spec.values())
-        if count > MAX_LOADS:
-            r.fail("loads", {c: ld.get(c) for c in COLUMNS}, f"gives {count} loads; at most {MAX_LOADS} allowed")
-        build = SpatialLoadSet.grid
-    try:
-        loads = build(**spec)
-    except ValueError as exc:
-        r.fail("loads", ld, str(exc))
-    load_spec = {"kind": kind, **{k: list(v) if isinstance(v, tuple) else v for k, v in spec.items()}}
-
-    p = r.table(data.get("prb", {}), "prb", SECTIONS["prb"])
-    dof = p.get("dof", 3)
-    dofs = ([r.integer(f"prb.dof[{i}]", d, 1, MAX_DOF) for i, d in enumerate(dof)] if isinstance(dof, list)
-            else [r.integer("prb.dof", dof, 1, MAX_DOF)])
-    if not dofs or len(set(dofs)) != len(dofs):
-        r.fail("prb.dof", dof, f"must be an integer in [1, {MAX_DOF}] or a non-empty list of distinct ones")
-    lengths = None
-    if "lengths" in p:
-        lv = p["lengths"]
-        if isinstance(dof, list) or not isinstance(lv, list):
-            r.fail("prb.lengths", lv, "needs a single integer prb.dof and a list of that many lengths (mm)")
-        lengths = [r.number(f"prb.lengths[{i}]", v, positive=True) for i, v in enumerate(lv)]
-        try:
-            check_lengths(lengths, dofs[0], rod.length)
-        except ValueError as exc:
-            r.fail("prb.lengths", lv, str(exc))
-
-    mesh = Mesh()
-    if "mesh" in data:
-        ms = r.table(data["mesh"], "mesh", SECTIONS["mesh"])
-        mesh = Mesh(r.integer("mesh.intervals", ms.get("intervals", mesh.intervals), 1, 100000),
-                    r.integer("mesh.degree", ms.get("degree", mesh.degree), 1, 12))
-    solver = "newton"
-    if "solver" in data:
-        solver = r.table(data["solver"], "solver", SECTIONS["solver"]).get("solver", solver)
-        if solver not in SOLVERS:
-            r.fail("solver.solver", solver, f"must be one of {', '.join(repr(s) for s in SOLVERS)}")
-    return SpatialConfig(source, rod, loads, load_spec, dofs, lengths, mesh, solver)
+    rod = _read_member(r, data)
+    loads, spec = _read_loads(r, data)
+    _, dofs, lengths = read_prb(r, data, SECTIONS["prb"], check_lengths, rod.length)
+    return SpatialConfig(source=source, rod=rod, loads=loads, load_spec=spec, dof=dofs, lengths=lengths,
+                         mesh=read_mesh(r, data), solver=read_solver(r, data))
 
 
 def load_spatial_config(path) -> SpatialConfig:
-    """Read and validate a spatial TOML config file (:func:`parse_spatial_config`)."""
+    """Read and validate a spatial TOML config file (:func:`prbcas.io.config_reader.read_toml`,
+    :func:`parse_spatial_config`)."""
     path = Path(path)
-    try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: no such config file") from None
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read: {exc.strerror or exc}") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{path}: invalid TOML: {exc}") from None
-    return parse_spatial_config(data, str(path))
+    return parse_spatial_config(read_toml(path), str(path))

@@ -1,6 +1,7 @@
 """Export of a spatial PRB model: CasADi ``.casadi`` files, generated C with a header, and JSON.
 
-The spatial sibling of :mod:`prbcas.export` (whose atomic file writing and canonical JSON it reuses).
+The spatial sibling of :mod:`prbcas.planar.export`: :data:`KIND` describes the spatial chain to the
+export shared by both kinds (:mod:`prbcas.io.export`: checked all-or-nothing writes, canonical JSON).
 The model's numbers (l, K, φ0, tip offset) are embedded as constants in four Functions of the joint
 coordinates q = [φ_1; …; φ_n] (3n, rotation vectors, :mod:`prbcas.spatial.chain`):
 
@@ -22,6 +23,7 @@ from pathlib import Path
 import casadi as ca
 
 from ..io.export import commit_functions, write_json
+from ..io.kinds import ModelKind
 from .chain import SpatialPRBModel, spatial_chain_functions
 
 FUNCTION_NAMES = ("sprb_fk", "sprb_jacobian", "sprb_equilibrium_residual", "sprb_cartesian_compliance")
@@ -48,7 +50,8 @@ def exported_functions(model: SpatialPRBModel) -> dict:
     }
 
 
-def _preamble(model: SpatialPRBModel) -> str:
+def c_preamble(model: SpatialPRBModel, names=FUNCTION_NAMES) -> str:
+    """The comment before the generated C code: the model's joints and lengths and the four Functions."""
     return "\n".join([
         "/* prbcas spatial PRB model export: the model's numbers are embedded as constants.",
         f" *   joints n = {model.dof} (3 rotation-vector coordinates each), lengths = "
@@ -75,7 +78,7 @@ def export_spatial_model(model: SpatialPRBModel, out_dir, extra_files: dict | No
         ``{"sprb_fk": …/sprb_fk.casadi, …, "spatial_prb_model.c": …, "spatial_prb_model.h": …}``.
     """
     fns = exported_functions(model)
-    return commit_functions(out_dir, fns, C_NAME, _preamble(model), extra_files)
+    return commit_functions(out_dir, fns, C_NAME, c_preamble(model), extra_files)
 
 
 def spatial_model_document(model: SpatialPRBModel, **extra) -> dict:
@@ -107,3 +110,8 @@ def read_spatial_model(path) -> SpatialPRBModel:
         return SpatialPRBModel.from_dict(data)
     except (ValueError, TypeError) as exc:
         raise ValueError(f"{path}: {exc}") from None
+
+
+#: The spatial chain as the io dispatch sees it (registered by :mod:`prbcas.spatial.robots`).
+KIND = ModelKind(SpatialPRBModel, "spatial-prb", FUNCTION_NAMES, exported_functions, C_NAME, c_preamble,
+                 spatial_model_document, SpatialPRBModel.from_dict)

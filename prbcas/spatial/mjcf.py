@@ -56,10 +56,11 @@ at every load scale from 0.1 to 10 mN; ``studies/results/mujoco_spatial_hinge_na
 carry per-axis springs (viewers, tools that ignore callbacks); otherwise the ball chain, whose
 coordinates have no gimbal lock (Cardan angles lock at b = ±90°).
 
-Simulation, units, mass: as for the planar MJCF (:mod:`prbcas.io.mjcf`): massless by default with
-the regularising inertia; the default damping (isotropic per ball, MuJoCo treats it implicitly with
-``implicitfast``) is d_i = τ_d·max_j k_ij, so the chain relaxes as an overdamped flow; the correction
-(*) is an explicit force, stable for time steps below about 2·d_i/max_j k_ij = 2τ_d.
+Simulation, units, mass: as for the planar MJCF (:mod:`prbcas.planar.mjcf`, :mod:`prbcas.io.robot_layout`):
+massless by default with the regularising inertia; the default damping (isotropic per ball, MuJoCo
+treats it implicitly with ``implicitfast``) is d_i = τ_d·max_j k_ij, so the chain relaxes as an
+overdamped flow; the correction (*) is an explicit force, stable for time steps below about
+2·d_i/max_j k_ij = 2τ_d.
 """
 
 from __future__ import annotations
@@ -68,7 +69,8 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 
-from ..io.rigid_chain import REGULARISING_TIME, num, vec
+from ..io.robot_layout import REGULARISING_TIME
+from ..io.robot_xml import mjcf_capsule, mjcf_head, mjcf_inertial, mjcf_tip, mjcf_world, num, vec
 from .chain import SpatialPRBModel
 from .robot_layout import (
     SpatialRigidChain,
@@ -184,11 +186,6 @@ class SpatialSprings:
         mj_data.qfrc_passive[:] += self.correction(mj_data.qpos)
 
 
-def _capsule(parent, name: str, length: float, radius: float, rgba: str) -> None:
-    ET.SubElement(parent, "geom", name=name, type="capsule", fromto=vec((0, 0, 0, 0, 0, length)),
-                  size=num(radius), contype="0", conaffinity="0", group="1", rgba=rgba)
-
-
 def _spring_note(chain: SpatialRigidChain, joints: str, native) -> str:
     if joints == "hinge":
         return ("hinge triplets: native per-axis springs diag(k)(q - q0) on the Cardan angles, q0 = Cardan(phi0): "
@@ -198,56 +195,51 @@ def _spring_note(chain: SpatialRigidChain, joints: str, native) -> str:
             + "; the others need prbcas.spatial.mjcf.SpatialSprings (anisotropic K, phi0)")
 
 
+def _joint_attributes(spec, joints: str, native: bool) -> list:
+    """The ``<joint>`` attributes of one spherical joint: one ball, or three Cardan hinges."""
+    if joints == "ball":
+        attrs = [{"name": spec.name, "type": "ball", "stiffness": num(spec.stiffness[0] if native else 0.0)}]
+    else:  # MuJoCo composes a body's joints in the order written: Rx(a) Ry(b) Rz(c)
+        q0 = cardan_configuration(spec.reference)
+        attrs = [{"name": f"{spec.name}_{j + 1}", "type": "hinge", "axis": vec(np.eye(3)[j]),
+                  "stiffness": num(spec.stiffness[j]), "springref": num(q0[j])} for j in range(3)]
+    for ja in attrs:
+        if spec.damping > 0:
+            ja["damping"] = num(spec.damping)
+    return attrs
+
+
 def spatial_chain_mjcf(chain: SpatialRigidChain, name: str, timestep: float, integrator: str,
                        joints: str = "ball") -> ET.Element:
     """The ``<mujoco>`` element of a spatial rigid chain (module notes); ``joints`` in :data:`SPATIAL_JOINTS`."""
     labels = chain.labels
     native = [natively_exact(b.joint.stiffness, b.joint.reference) for b in chain.bodies]
-    root = ET.Element("mujoco", model=name)
     coordinates = ("Ball joint i: qpos = quaternion of exp(phi_i)" if joints == "ball" else
                    "Hinges joint_i_1..3 about x, y, z: qpos = Cardan angles with exp(phi_i) = Rx Ry Rz")
-    root.append(ET.Comment(
+    root, custom = mjcf_head(name, (
         f" prbcas spatial PRB model: units length {labels['length']}, stiffness {labels['stiffness']}, "
         f"damping {labels['damping']}, mass {labels['mass']}, time {labels['time']}, angles rad. {coordinates} "
         "(phi_i the prbcas rotation vector); body frames = PRB segment frames (segment along local z). "
         "Springs: K and phi0 in <custom> numerics; exact with prbcas.spatial.mjcf.SpatialSprings "
         "(qfrc_applied or mjcb_passive). " + ("Massless PRB: regularising inertia, statics exact. "
-                                               if chain.massless else "")))
-    ET.SubElement(root, "compiler", angle="radian", inertiafromgeom="false", autolimits="true")
-    ET.SubElement(root, "option", timestep=num(timestep), integrator=integrator, gravity=vec(chain.gravity))
-    custom = ET.SubElement(root, "custom")
-    ET.SubElement(custom, "text", name="prbcas_units",
-                  data=" ".join(f"{k}={v.split(' ')[0]}" for k, v in labels.items()))
+                                               if chain.massless else "")), chain, timestep, integrator)
     ET.SubElement(custom, "text", name="prbcas_spring", data=_spring_note(chain, joints, native))
     ET.SubElement(custom, "numeric", name=STIFFNESS_NUMERIC,
                   data=vec(np.concatenate([b.joint.stiffness for b in chain.bodies])))
     ET.SubElement(custom, "numeric", name=PHI0_NUMERIC,
                   data=vec(np.concatenate([b.joint.reference for b in chain.bodies])))
-    world = ET.SubElement(root, "worldbody")
-    ET.SubElement(world, "site", name="base", pos="0 0 0", size=num(chain.radius))
-    parent = world
+    parent = mjcf_world(root, chain)
     for i, body in enumerate(chain.bodies):
         attrs = {"name": body.name, "pos": vec(body.offset)}
         if i == 0:
             attrs["quat"] = vec(matrix_quaternion(chain.base_rotation))
         el = ET.SubElement(parent, "body", attrs)
-        spec = body.joint
-        if joints == "ball":
-            jattrs = [{"name": spec.name, "type": "ball", "stiffness": num(spec.stiffness[0] if native[i] else 0.0)}]
-        else:  # MuJoCo composes a body's joints in the order written: Rx(a) Ry(b) Rz(c)
-            q0 = cardan_configuration(spec.reference)
-            jattrs = [{"name": f"{spec.name}_{j + 1}", "type": "hinge", "axis": vec(np.eye(3)[j]),
-                       "stiffness": num(spec.stiffness[j]), "springref": num(q0[j])} for j in range(3)]
-        for ja in jattrs:
-            if spec.damping > 0:
-                ja["damping"] = num(spec.damping)
+        for ja in _joint_attributes(body.joint, joints, native[i]):
             ET.SubElement(el, "joint", ja)
-        ET.SubElement(el, "inertial", pos=vec(body.com), mass=num(body.mass), diaginertia=vec(body.inertia))
-        _capsule(el, f"segment_{i + 1}", body.length, chain.radius, "0.2 0.45 0.8 1")
+        mjcf_inertial(el, body)
+        mjcf_capsule(el, f"segment_{i + 1}", (0, 0, body.length), chain.radius)
         parent = el
-    ET.SubElement(parent, "site", name="tip", pos=vec(chain.tip_position),
-                  quat=vec(matrix_quaternion(chain.tip_rotation)), size=num(1.5 * chain.radius),
-                  rgba="0.85 0.2 0.2 1")
+    mjcf_tip(parent, chain, vec(matrix_quaternion(chain.tip_rotation)))
     keys = ET.SubElement(root, "keyframe")
     ET.SubElement(keys, "key", name="unloaded", qpos=vec(qpos_of([b.joint.reference for b in chain.bodies], joints)))
     return root

@@ -1,6 +1,7 @@
 """A spatial PRB model as a rigid multibody chain, and the rotation maps its exports rest on.
 
-The spatial sibling of :mod:`prbcas.io.rigid_chain`, for :class:`prbcas.spatial.SpatialPRBModel`
+The spatial sibling of :mod:`prbcas.planar.robot_layout` (units, mass and options as in
+:mod:`prbcas.io.robot_layout`), for :class:`prbcas.spatial.SpatialPRBModel`
 (n spherical spring joints, coordinates φ_i ∈ R³, relative rotation exp(φ̂_i), spring
 τ_i = diag(k_i1, k_i2, k_i3)(φ_i − φ0_i): bending about d1, bending about d2, twist about d3).
 
@@ -31,12 +32,19 @@ angles (a, b, c) with exp(φ̂) = Rx(a) Ry(b) Rz(c) used by the URDF (:mod:`prbc
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..io.rigid_chain import METRES_PER_UNIT, REGULARISING_TIME, UNIT_LABELS, check_units, finite_vector3, per_joint
+from ..io.robot_layout import (
+    REGULARISING_TIME,
+    ChainLayout,
+    SegmentSpec,
+    per_joint,
+    physical_options,
+    rod_inertia,
+    units_scale,
+)
 from .chain import SpatialPRBModel
 
 #: F_0, the clamp's material frame in the base frame: columns d1 = +y, d2 = +z, d3 = +x.
@@ -179,36 +187,24 @@ class SphericalJointSpec:
     damping: float
 
 
-@dataclass(frozen=True)
-class SpatialBodySpec:
-    """One rigid segment in model units; its frame is the PRB's segment frame F_i (module notes).
+@dataclass(frozen=True, kw_only=True)
+class SpatialBodySpec(SegmentSpec):
+    """One rigid segment along its local +z (:class:`~prbcas.io.robot_layout.SegmentSpec`); its frame is
+    the PRB's segment frame F_i (module notes), its offset (0, 0, l_{i−1}) (0 for link_1), its principal
+    axes x, y, z = d1, d2, d3.
 
     Attributes
     ----------
-    name : str
-    offset : tuple of 3 float
-        The body origin (the joint) in the parent's frame: (0, 0, l_{i−1}), or 0 for link_1.
-    length : float
-        Segment length along the body's +z.
     joint : SphericalJointSpec
-    mass : float
-    com : tuple of 3 float
-    inertia : tuple of 3 float
-        Principal moments about x, y, z (= d1, d2, d3) at the centre of mass.
     """
 
-    name: str
-    offset: tuple
-    length: float
     joint: SphericalJointSpec
-    mass: float
-    com: tuple
-    inertia: tuple
 
 
-@dataclass(frozen=True)
-class SpatialRigidChain:
-    """A spatial PRB model laid out as a serial rigid chain (module notes).
+@dataclass(frozen=True, kw_only=True)
+class SpatialRigidChain(ChainLayout):
+    """A spatial PRB model laid out as a serial rigid chain (module notes; the common fields are
+    :class:`~prbcas.io.robot_layout.ChainLayout`'s).
 
     Attributes
     ----------
@@ -219,24 +215,12 @@ class SpatialRigidChain:
         The tip frame's origin in link_n's frame, (0, 0, l_n).
     tip_rotation : ndarray (3, 3)
         exp(φ̂_{n+1}), the tip frame in link_n's frame.
-    units, gravity, radius, massless, regularising_time
-        As :class:`prbcas.io.rigid_chain.RigidChain`.
     """
 
     bodies: tuple
     base_rotation: np.ndarray
     tip_position: tuple
     tip_rotation: np.ndarray
-    units: str
-    gravity: tuple
-    radius: float
-    massless: bool
-    regularising_time: float
-
-    @property
-    def labels(self) -> dict:
-        """Unit labels of this chain's numbers."""
-        return UNIT_LABELS[self.units]
 
 
 def spatial_rigid_chain(model: SpatialPRBModel, units: str = "mm", *, linear_density=None, gravity=None,
@@ -260,43 +244,29 @@ def spatial_rigid_chain(model: SpatialPRBModel, units: str = "mm", *, linear_den
     """
     if not isinstance(model, SpatialPRBModel):
         raise ValueError(f"model must be a prbcas SpatialPRBModel, got {type(model).__name__}")
-    units = check_units(units)
+    units, scale = units_scale(units)
     n = model.dof
-    scale = 1e-3 / METRES_PER_UNIT[units]  # model length units per mm
     damping = per_joint(damping, n, "damping") * scale
-    if gravity is not None and linear_density is None:
-        raise ValueError("gravity needs linear_density (kg/m): a massless PRB model has no weight")
-    g = np.zeros(3) if gravity is None else finite_vector3(gravity, "gravity") / METRES_PER_UNIT[units]
-    total = float(model.lengths.sum())
-    if radius is None:
-        radius = 0.01 * total
-    if isinstance(radius, bool) or not isinstance(radius, numbers.Real) or not (math.isfinite(radius) and radius > 0):
-        raise ValueError(f"radius must be a positive number (mm), got {radius!r}")
-    if isinstance(regularising_time, bool) or not isinstance(regularising_time, numbers.Real) or not (
-            math.isfinite(regularising_time) and regularising_time > 0):
-        raise ValueError(f"regularising_time must be a positive number of seconds, got {regularising_time!r}")
+    opts = physical_options(units, scale, model.lengths, float(model.lengths.sum()), linear_density=linear_density,
+                            gravity=gravity, radius=radius, regularising_time=regularising_time)
     lengths = model.lengths * scale
     k = model.stiffness * scale
-    r = radius * scale
-    if linear_density is not None:
-        rho = per_joint(linear_density, n, "linear_density")
-        if (rho <= 0).any():
-            raise ValueError(f"linear_density must be positive (kg/m), got {rho.tolist()}")
-        mass = rho * (model.lengths * 1e-3) * METRES_PER_UNIT[units]
     bodies = []
     for i in range(n):
-        if linear_density is None:  # isotropic k·τ_r² (a rod's axial moment would break A + B >= C)
+        if opts.masses is None:  # isotropic k·τ_r² (a rod's axial moment would break A + B >= C)
             transverse = axial = k[i].max() * regularising_time**2
             m_i = 3.0 * transverse / lengths[i] ** 2
         else:
-            m_i = mass[i]
-            transverse, axial = m_i * lengths[i] ** 2 / 12.0, 0.5 * m_i * r**2
+            m_i = opts.masses[i]
+            transverse, axial = rod_inertia(m_i, lengths[i], opts.radius)
         joint = SphericalJointSpec(f"joint_{i + 1}", tuple(float(v) for v in k[i]),
                                    tuple(float(v) for v in model.phi0[i]), float(damping[i]))
         offset = (0.0, 0.0, 0.0 if i == 0 else float(lengths[i - 1]))
-        bodies.append(SpatialBodySpec(f"link_{i + 1}", offset, float(lengths[i]), joint, float(m_i),
-                                      (0.0, 0.0, 0.5 * float(lengths[i])),
-                                      (float(transverse), float(transverse), float(axial))))
-    return SpatialRigidChain(tuple(bodies), BASE_ROTATION.copy(), (0.0, 0.0, float(lengths[-1])),
-                             rotation_matrix(model.tip_offset), units, tuple(float(v) for v in g), float(r),
-                             linear_density is None, float(regularising_time))
+        bodies.append(SpatialBodySpec(name=f"link_{i + 1}", offset=offset, length=float(lengths[i]), joint=joint,
+                                      mass=float(m_i), com=(0.0, 0.0, 0.5 * float(lengths[i])),
+                                      inertia=(float(transverse), float(transverse), float(axial))))
+    return SpatialRigidChain(bodies=tuple(bodies), base_rotation=BASE_ROTATION.copy(),
+                             tip_position=(0.0, 0.0, float(lengths[-1])),
+                             tip_rotation=rotation_matrix(model.tip_offset), units=units, gravity=opts.gravity,
+                             radius=float(opts.radius), massless=opts.masses is None,
+                             regularising_time=float(regularising_time))

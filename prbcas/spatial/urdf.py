@@ -27,7 +27,7 @@ The PRB spring is diagonal on φ, not on q: its stiffness on the Cardan angles i
 
 * ``<prbcas:spherical_spring joints="joint_i_1 joint_i_2 joint_i_3" stiffness="k1 k2 k3"
   reference="φ0" coordinates="rotation_vector">`` (exact; the custom namespace of
-  :mod:`prbcas.io.urdf`, ignored by urdfdom, Pinocchio and ROS);
+  :mod:`prbcas.io.robot_xml`, ignored by urdfdom, Pinocchio and ROS);
 * ``<gazebo reference="joint_i_j"><springStiffness>k_ij</springStiffness><springReference>`` the
   Cardan angle of φ0: per-axis springs, an **approximation**: the unloaded shape is exact; under
   loads the equilibria agree to first order (error O(ε²)) only for a straight member (φ0 = 0), and
@@ -46,7 +46,17 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 
-from ..io.rigid_chain import num, vec
+from ..io.robot_xml import (
+    SEGMENT_RGBA,
+    urdf_cylinder,
+    urdf_gazebo_springs,
+    urdf_limit,
+    urdf_link,
+    urdf_revolute,
+    urdf_robot,
+    urdf_tip,
+    vec,
+)
 from .chain import SpatialPRBModel
 from .robot_layout import (
     SpatialRigidChain,
@@ -86,80 +96,67 @@ def phi_rate_map(phi) -> np.ndarray:
     return out
 
 
-def _origin(parent, xyz, rpy=(0.0, 0.0, 0.0)) -> None:
-    ET.SubElement(parent, "origin", xyz=vec(xyz), rpy=vec(rpy))
-
-
 def spatial_chain_urdf(chain: SpatialRigidChain, model: SpatialPRBModel, name: str, velocity_limit: float,
                        namespace: str) -> ET.Element:
     """The ``<robot>`` element of a spatial rigid chain (module notes)."""
-    ET.register_namespace("prbcas", namespace)
-    p = lambda tag: f"{{{namespace}}}{tag}"  # noqa: E731
     labels = chain.labels
-    root = ET.Element("robot", name=name)
-    root.append(ET.Comment(
+    root = urdf_robot(name, (
         f" prbcas spatial PRB model: units length {labels['length']}, stiffness {labels['stiffness']}, mass "
         f"{labels['mass']}, angles rad. Spherical joint i = revolute joint_i_1 (x), joint_i_2 (y), joint_i_3 (z): "
         "Cardan angles with exp(phi_i) = Rx Ry Rz (phi_i the prbcas rotation vector). Exact springs in "
         "<prbcas:spherical_spring> (diagonal K on phi); the <gazebo> per-axis springs are a first-order "
-        "approximation. "))
-    ET.SubElement(root, p("model"), kind="spatial-prb", units=chain.units, dof=str(model.dof),
+        "approximation. "), namespace)
+    ET.SubElement(root, f"{{{namespace}}}model", kind="spatial-prb", units=chain.units, dof=str(model.dof),
                   tip_offset=vec(model.tip_offset), length_unit=labels["length"], stiffness_unit=labels["stiffness"],
                   coordinates="rotation_vector; urdf q_i = cardan_xyz(exp(phi_i))")
-    ET.SubElement(ET.SubElement(root, "material", name="prbcas_segment"), "color", rgba="0.2 0.45 0.8 1")
+    ET.SubElement(ET.SubElement(root, "material", name="prbcas_segment"), "color", rgba=SEGMENT_RGBA)
     ET.SubElement(root, "link", name="base")
     parent = "base"
-    gazebo = []
+    springs = []
     for i, body in enumerate(chain.bodies):
+        parent = _triplet(root, chain, i, parent, velocity_limit, springs)
         spec = body.joint
-        q0 = cardan_xyz(rotation_matrix(spec.reference))
-        names = [f"joint_{i + 1}_{j + 1}" for j in range(3)]
-        children = [f"link_{i + 1}_a", f"link_{i + 1}_b", body.name]
-        for j in range(3):
-            joint = ET.SubElement(root, "joint", name=names[j], type="revolute")
-            if j == 0:
-                _origin(joint, body.offset, roll_pitch_yaw(chain.base_rotation) if i == 0 else (0.0, 0.0, 0.0))
-            else:
-                _origin(joint, (0.0, 0.0, 0.0))
-            ET.SubElement(joint, "parent", link=parent)
-            ET.SubElement(joint, "child", link=children[j])
-            ET.SubElement(joint, "axis", xyz=vec(TRIPLET_AXES[j]))
-            half = MIDDLE_LIMIT if j == 1 else math.pi
-            ET.SubElement(joint, "limit", lower=num(-half), upper=num(half), effort=num(spec.stiffness[j] * half),
-                          velocity=num(velocity_limit))
-            if spec.damping > 0:
-                ET.SubElement(joint, "dynamics", damping=num(spec.damping), friction="0")
-            gazebo.append((names[j], spec.stiffness[j], q0[j]))
-            if j < 2:
-                ET.SubElement(root, "link", name=children[j])  # massless: no <inertial>
-            parent = children[j]
-        ET.SubElement(root, p("spherical_spring"), joints=" ".join(names), stiffness=vec(spec.stiffness),
+        names = " ".join(f"joint_{i + 1}_{j + 1}" for j in range(3))
+        ET.SubElement(root, f"{{{namespace}}}spherical_spring", joints=names, stiffness=vec(spec.stiffness),
                       reference=vec(spec.reference), coordinates="rotation_vector", unit=labels["stiffness"])
-        link = ET.SubElement(root, "link", name=body.name)
-        inertial = ET.SubElement(link, "inertial")
-        _origin(inertial, body.com)
-        ET.SubElement(inertial, "mass", value=num(body.mass))
-        ixx, iyy, izz = body.inertia
-        ET.SubElement(inertial, "inertia", ixx=num(ixx), ixy="0", ixz="0", iyy=num(iyy), iyz="0", izz=num(izz))
-        visual = ET.SubElement(link, "visual")
-        _origin(visual, (0.0, 0.0, 0.5 * body.length))  # URDF cylinders lie along z, as the segment
-        ET.SubElement(ET.SubElement(visual, "geometry"), "cylinder", radius=num(chain.radius), length=num(body.length))
-        ET.SubElement(visual, "material", name="prbcas_segment")
-    tip_joint = ET.SubElement(root, "joint", name="tip_joint", type="fixed")
-    _origin(tip_joint, chain.tip_position, roll_pitch_yaw(chain.tip_rotation))
-    ET.SubElement(tip_joint, "parent", link=parent)
-    ET.SubElement(tip_joint, "child", link="tip")
-    ET.SubElement(root, "link", name="tip")
-    for joint_name, k, ref in gazebo:
-        gz = ET.SubElement(root, "gazebo", reference=joint_name)
-        ET.SubElement(gz, "springStiffness").text = num(k)
-        ET.SubElement(gz, "springReference").text = num(ref)
+        link = urdf_link(root, body)  # URDF cylinders lie along z, as the segment
+        urdf_cylinder(link, (0.0, 0.0, 0.5 * body.length), (0.0, 0.0, 0.0), body.length, chain.radius,
+                      "prbcas_segment")
+    urdf_tip(root, parent, chain.tip_position, roll_pitch_yaw(chain.tip_rotation))
+    urdf_gazebo_springs(root, springs)
     return root
 
 
+def _triplet(root, chain: SpatialRigidChain, i: int, parent: str, velocity_limit: float, springs: list) -> str:
+    """Spherical joint i as revolute joints joint_i_1..3 (x, y, z) joined by the massless links
+    link_i_a and link_i_b; appends their (name, k, Cardan φ0) to ``springs``, returns link_i's name."""
+    body = chain.bodies[i]
+    spec = body.joint
+    q0 = cardan_xyz(rotation_matrix(spec.reference))
+    children = [f"link_{i + 1}_a", f"link_{i + 1}_b", body.name]
+    for j in range(3):
+        name = f"joint_{i + 1}_{j + 1}"
+        if j == 0:
+            xyz, rpy = body.offset, (roll_pitch_yaw(chain.base_rotation) if i == 0 else (0.0, 0.0, 0.0))
+        else:
+            xyz, rpy = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+        joint = urdf_revolute(root, name, parent, children[j], TRIPLET_AXES[j], xyz, rpy)
+        half = MIDDLE_LIMIT if j == 1 else math.pi
+        urdf_limit(joint, -half, half, spec.stiffness[j] * half, velocity_limit, spec.damping)
+        springs.append((name, spec.stiffness[j], q0[j]))
+        if j < 2:
+            ET.SubElement(root, "link", name=children[j])  # massless: no <inertial>
+        parent = children[j]
+    return parent
+
+
 def spatial_urdf_root(model: SpatialPRBModel, units, *, linear_density, damping, radius, regularising_time,
-                      name, velocity_limit, namespace) -> ET.Element:
-    """Build the spatial model's URDF tree (:func:`prbcas.io.urdf.to_urdf` validates the options)."""
+                      name, velocity_limit, namespace, joint_limits=None) -> ET.Element:
+    """Build the spatial model's URDF tree (:func:`prbcas.io.urdf.to_urdf` validates the other options;
+    ``joint_limits`` is refused: the Cardan angles get the fixed limits of the module notes)."""
+    if joint_limits is not None:
+        raise ValueError("joint_limits applies to planar models; a spatial model's Cardan angles get "
+                         "fixed limits (±π, ±π/2 for the middle one)")
     chain = spatial_rigid_chain(model, units, linear_density=linear_density, damping=damping, radius=radius,
                                 regularising_time=regularising_time)
     return spatial_chain_urdf(chain, model, name, velocity_limit, namespace)
