@@ -29,9 +29,9 @@ from .io.config_reader import ConfigError
 from .io.export import export_model, read_model, write_model
 from .io.mjcf import to_mjcf
 from .io.urdf import to_urdf
-from .planar.config import load_config
 from .planar import BatchSolution, Beam, BeamSolution, Mesh
 from .planar.chain import Equilibrium, PRBModel, SingularConfigurationError, UnobservableWrenchWarning
+from .planar.config import load_config
 from .planar.fit import FitError, FitWarning, chen_3r, fit_prb, fit_prb_coupled, howell_1r, su_3r
 from .planar.loads import LoadSet
 from .planar.mesh_choice import coarsest_mesh

@@ -179,3 +179,49 @@ def test_toml_file_round_trip(tmp_path):
     assert cfg.source == str(path) and cfg.beam.name == "tube"
     np.testing.assert_allclose(cfg.beam.EI(0.0), 71000 * math.pi * (0.406**4 - 0.203**4) / 64, rtol=1e-15)
     assert len(cfg.loads) == 3
+
+
+SPATIAL = {"member": {"kind": "spatial", "length": 27.0, "EI": 88.0, "GJ": 66.0},
+           "loads": {"kind": "grid", "fz": [0.0, 0.001, 2]}}
+# [prb], [mesh] and [solver] are read by one reader for both member kinds: the same mistake, the same message.
+SHARED = [
+    ("prb", {"dof": [3, 3]}, "prb.dof = [3, 3]: must not repeat a DoF"),
+    ("prb", {"dof": []}, "prb.dof = []: must be an integer in [1, 200] or a non-empty list of them"),
+    ("prb", {"dof": 201}, "prb.dof = 201: must be an integer >= 1 and <= 200"),
+    ("prb", {"dof": [3, 4], "lengths": [9.0, 9.0, 9.0]},
+     "prb.lengths = [9.0, 9.0, 9.0]: needs a single integer prb.dof (lengths are per DoF)"),
+    ("prb", {"dof": 2, "lengths": 27.0}, "prb.lengths = 27.0: must be a list of 2 positive numbers (mm)"),
+    ("prb", {"dof": 2, "lengths": [13.5, -1.0]}, "prb.lengths[1] = -1.0: must be a number > 0"),
+    ("mesh", {"degree": 10}, "mesh.degree = 10: must be an integer >= 1 and <= 9"),
+    ("mesh", {"intervals": 0}, "mesh.intervals = 0: must be an integer >= 1 and <= 100000"),
+    ("mesh", {"order": 3}, "mesh.order = 3: unknown key; allowed keys are intervals, degree"),
+    ("solver", {"solver": "scipy"}, "solver.solver = 'scipy': must be one of 'newton', 'ipopt'"),
+]
+
+
+@pytest.mark.parametrize("section, value, message", SHARED, ids=[f"{s[0]}-{i}" for i, s in enumerate(SHARED)])
+def test_shared_sections_give_the_same_messages_for_planar_and_spatial_configs(section, value, message):
+    from prbcas.spatial.config import parse_spatial_config
+
+    for base, parse in ((BASE, parse_config), (SPATIAL, parse_spatial_config)):
+        with pytest.raises(ConfigError) as info:
+            parse({**copy.deepcopy(base), section: value}, "member.toml")
+        assert str(info.value) == f"member.toml: {message}"
+
+
+def test_a_spatial_config_reads_its_member_loads_and_the_shared_sections(tmp_path):
+    from prbcas.spatial.config import load_spatial_config
+
+    path = tmp_path / "rod.toml"
+    path.write_text('[member]\nkind = "spatial"\nlength = 27\nEI = [88, 90]\nGJ = 66\n'
+                    '[loads]\nkind = "grid"\nfz = [0, 0.001, 3]\nmx = 0.05\n'
+                    '[prb]\ndof = 3\nlengths = [9, 9, 9]\n[mesh]\nintervals = 8\ndegree = 4\n'
+                    '[solver]\nsolver = "ipopt"\n')
+    cfg = load_spatial_config(path)
+    assert cfg.source == str(path) and cfg.rod.name == "rod" and cfg.rod.length == 27.0
+    assert (cfg.dof, cfg.lengths, cfg.mesh.intervals, cfg.mesh.degree, cfg.solver) == ([3], [9.0] * 3, 8, 4, "ipopt")
+    assert len(cfg.loads) == 3
+    assert cfg.load_spec == {"kind": "grid", "fx": 0.0, "fy": 0.0, "fz": [0.0, 0.001, 3], "mx": 0.05, "my": 0.0,
+                             "mz": 0.0}
+    with pytest.raises(ConfigError, match="nope.toml: no such config file"):
+        load_spatial_config(tmp_path / "nope.toml")

@@ -288,3 +288,47 @@ def test_export_into_a_directory_whose_name_contains_the_c_file_name(tmp_path):
     written = export_model(_model(3), out)
     assert (out / "prb_model.c").read_text().startswith("/* prbcas PRB model export")
     assert written["prb_model.h"].exists()
+
+
+# -- the same entry points for a spatial model ------------------------------------------------------------
+def _spatial_tip_reference(model, q):
+    """Tip pose of a spatial chain from SciPy's rotation vectors: F_i = F_{i-1} exp(φ̂_i) from the clamp
+    frame F_0 = [d1 d2 d3] = [y z x], segment i l_i along d3 of F_i, the tip turned by exp(φ̂_{n+1})."""
+    from scipy.spatial.transform import Rotation
+
+    R, p = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]), np.zeros(3)
+    for length, phi in zip(model.lengths, np.reshape(q, (-1, 3))):
+        R = R @ Rotation.from_rotvec(phi).as_matrix()
+        p = p + length * R[:, 2]
+    return p, R @ Rotation.from_rotvec(model.tip_offset).as_matrix()
+
+
+def test_export_write_and_read_dispatch_on_a_spatial_model(tmp_path):
+    """prbcas.export_model / write_model / read_model take a SpatialPRBModel (and its model file) too:
+    the sprb_* Functions, whose fk agrees with SciPy's rotations to 1e-13·S, and a model file that reads
+    back as the same SpatialPRBModel; a broken spatial file is refused naming the file."""
+    from prbcas.spatial import SpatialPRBModel
+
+    rng = np.random.default_rng(3)
+    model = SpatialPRBModel(rng.uniform(4, 9, 3), rng.uniform(5, 20, (3, 3)), rng.normal(0, 0.2, (3, 3)),
+                            rng.normal(0, 0.1, 3))
+    written = export_model(model, tmp_path / "gen")
+    assert sorted(written) == sorted(["sprb_fk", "sprb_jacobian", "sprb_equilibrium_residual",
+                                      "sprb_cartesian_compliance", "spatial_prb_model.c", "spatial_prb_model.h"])
+    fk = ca.Function.load(str(written["sprb_fk"]))
+    S = model.lengths.sum()
+    for q in (model.phi0.ravel() + rng.normal(0, 0.4, 9) for _ in range(3)):
+        p, R = _spatial_tip_reference(model, q)
+        out = np.asarray(fk(q)).ravel()
+        assert np.abs(out[:3] - p).max() <= 1e-13 * S
+        assert np.abs(out[3:] - R.T.ravel()).max() <= 1e-13  # vec(R), column-major
+    path = write_model(model, tmp_path / "m.json", note="spatial")
+    assert json.loads(path.read_text())["note"] == "spatial"
+    back = read_model(path)
+    assert isinstance(back, SpatialPRBModel)
+    for name in ("lengths", "stiffness", "phi0", "tip_offset"):
+        assert np.array_equal(getattr(back, name), getattr(model, name))
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"kind": "spatial-prb", "lengths": [1.0]}')
+    with pytest.raises(ValueError, match="bad.json: spatial PRB model data lacks stiffness"):
+        read_model(bad)

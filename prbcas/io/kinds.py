@@ -6,7 +6,9 @@ comment, its JSON model document and how to read one back. :func:`prbcas.io.expo
 :func:`~prbcas.io.export.write_model` and :func:`~prbcas.io.export.read_model` do the rest (checked
 all-or-nothing writes, canonical JSON, size and nesting bounds) the same way for every kind. The
 planar kind is the default; others are registered by their package (:mod:`prbcas.spatial.robots`),
-so that this package imports none of them.
+so that this package imports none of them. :func:`builder_for` picks a writer the same way for
+:func:`prbcas.io.mjcf.to_mjcf` and :func:`prbcas.io.urdf.to_urdf`, whose own registries
+(``OTHER_WRITERS``) hold the MJCF and URDF writers.
 """
 
 from __future__ import annotations
@@ -72,3 +74,18 @@ def kind_of_document(data, default: ModelKind) -> ModelKind:
             if kind.document_kind is not None and data.get("kind") == kind.document_kind:
                 return kind
     return default
+
+
+def builder_for(model, default_type: type, default, others: dict, function: str):
+    """``default`` for a ``default_type`` model, else the builder ``others`` registered for its type.
+
+    Raises
+    ------
+    ValueError
+        Saying which model types ``function`` (the public name, for the message) accepts.
+    """
+    build = default if isinstance(model, default_type) else others.get(type(model))
+    if build is None:
+        raise ValueError(f"{function} needs a prbcas PRBModel or a registered model type "
+                         f"({', '.join(t.__name__ for t in others) or 'none'}), got {type(model).__name__}")
+    return build

@@ -23,8 +23,9 @@ import math
 
 from ..planar.chain import PRBModel
 from ..planar.mjcf import planar_mjcf_root
+from .kinds import builder_for
 from .robot_layout import REGULARISING_TIME
-from .robot_xml import xml_text
+from .robot_xml import robot_document
 
 #: Default time step (s) written into ``<option>``.
 DEFAULT_TIMESTEP = 1e-4
@@ -99,13 +100,8 @@ def to_mjcf(model, units: str = "mm", *, linear_density=None, gravity=None, damp
         raise ValueError(f"timestep must be a positive number of seconds, got {timestep!r}")
     if integrator not in INTEGRATORS:
         raise ValueError(f"integrator must be one of {INTEGRATORS}, got {integrator!r}")
-    if not isinstance(name, str) or not name.strip():
-        raise ValueError(f"name must be a non-empty string, got {name!r}")
-    build = planar_mjcf_root if isinstance(model, PRBModel) else OTHER_WRITERS.get(type(model))
-    if build is None:
-        raise ValueError(f"to_mjcf needs a prbcas PRBModel or a registered model type "
-                         f"({', '.join(t.__name__ for t in OTHER_WRITERS) or 'none'}), got {type(model).__name__}")
-    return xml_text(build(model, units, linear_density=linear_density, gravity=gravity, damping=damping,
-                          radius=radius, timestep=timestep, integrator=integrator,
-                          regularising_time=regularising_time, name=name,
-                          relaxation_time=DEFAULT_RELAXATION_TIME, joints=spatial_joints))
+    build = builder_for(model, PRBModel, planar_mjcf_root, OTHER_WRITERS, "to_mjcf")
+    return robot_document(model, build, units, name, linear_density=linear_density, gravity=gravity,
+                          damping=damping, radius=radius, timestep=timestep, integrator=integrator,
+                          regularising_time=regularising_time, relaxation_time=DEFAULT_RELAXATION_TIME,
+                          joints=spatial_joints)

@@ -35,6 +35,14 @@ def xml_text(root: ET.Element) -> str:
     return '<?xml version="1.0" encoding="utf-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
 
 
+def robot_document(model, build, units, name: str, **options) -> str:
+    """The document of ``build(model, units, name=name, **options)``, a writer's root element; ``name``
+    (the robot's or MuJoCo model's) must be a non-empty string."""
+    if not isinstance(name, str) or not name.strip():
+        raise ValueError(f"name must be a non-empty string, got {name!r}")
+    return xml_text(build(model, units, name=name, **options))
+
+
 # -- MJCF --------------------------------------------------------------------------------------------
 def mjcf_head(name: str, comment: str, chain, timestep: float, integrator: str):
     """``<mujoco>`` with the comment, ``<compiler>`` (radians, explicit inertias), ``<option>`` and the
@@ -74,11 +82,14 @@ def mjcf_tip(parent, chain, quat: str) -> None:
 
 
 # -- URDF --------------------------------------------------------------------------------------------
-def urdf_robot(name: str, comment: str, namespace: str = NAMESPACE) -> ET.Element:
-    """``<robot>`` with the comment, ``prbcas:`` bound to ``namespace``."""
+def urdf_robot(name: str, chain, what: str, notes: str, namespace: str = NAMESPACE) -> ET.Element:
+    """``<robot>`` with ``prbcas:`` bound to ``namespace`` and the comment "prbcas {what}PRB model", the
+    chain's units, then ``notes``."""
     ET.register_namespace("prbcas", namespace)
     root = ET.Element("robot", name=name)
-    root.append(ET.Comment(comment))
+    labels = chain.labels
+    root.append(ET.Comment(f" prbcas {what}PRB model: units length {labels['length']}, stiffness "
+                           f"{labels['stiffness']}, mass {labels['mass']}, angles {labels['angle']}. {notes}"))
     return root
 
 

@@ -21,8 +21,9 @@ import numbers
 
 from ..planar.chain import PRBModel
 from ..planar.urdf import planar_urdf_root
+from .kinds import builder_for
 from .robot_layout import REGULARISING_TIME
-from .robot_xml import NAMESPACE, xml_text
+from .robot_xml import NAMESPACE, robot_document
 
 __all__ = ["NAMESPACE", "DEFAULT_VELOCITY_LIMIT", "OTHER_WRITERS", "register_writer", "to_urdf"]
 
@@ -82,12 +83,7 @@ def to_urdf(model, units: str = "mm", *, joint_limits=None, velocity_limit: floa
     if isinstance(velocity_limit, bool) or not isinstance(velocity_limit, numbers.Real) or not (
             math.isfinite(velocity_limit) and velocity_limit > 0):
         raise ValueError(f"velocity_limit must be a positive number (rad/s), got {velocity_limit!r}")
-    if not isinstance(name, str) or not name.strip():
-        raise ValueError(f"name must be a non-empty string, got {name!r}")
-    build = planar_urdf_root if isinstance(model, PRBModel) else OTHER_WRITERS.get(type(model))
-    if build is None:
-        raise ValueError(f"to_urdf needs a prbcas PRBModel or a registered model type "
-                         f"({', '.join(t.__name__ for t in OTHER_WRITERS) or 'none'}), got {type(model).__name__}")
-    return xml_text(build(model, units, joint_limits=joint_limits, linear_density=linear_density, damping=damping,
-                          radius=radius, regularising_time=regularising_time, name=name,
-                          velocity_limit=float(velocity_limit), namespace=NAMESPACE))
+    build = builder_for(model, PRBModel, planar_urdf_root, OTHER_WRITERS, "to_urdf")
+    return robot_document(model, build, units, name, joint_limits=joint_limits, linear_density=linear_density,
+                          damping=damping, radius=radius, regularising_time=regularising_time,
+                          velocity_limit=float(velocity_limit), namespace=NAMESPACE)

@@ -42,22 +42,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..core.limits import MAX_DOF, MAX_NESTING  # noqa: F401  (also read as prbcas.io.config.MAX_DOF, ...)
+from ..io import config_sections as sections
 from ..io.config_reader import MAX_CONFIG_BYTES, ConfigError, ConfigReader, read_toml  # noqa: F401
-from ..io.config_sections import (  # noqa: F401  (MAX_LOADS, SOLVERS: also read from here)
-    MAX_LOADS,
-    MESH_KEYS,
-    SOLVER_KEYS,
-    SOLVERS,
-    MemberConfig,
-    load_spec,
-    read_document,
-    read_load_kind,
-    read_load_ranges,
-    read_mesh,
-    read_name,
-    read_prb,
-    read_solver,
-)
+from ..io.config_sections import MAX_LOADS, SOLVERS, MemberConfig  # noqa: F401  (MAX_LOADS, SOLVERS: read here too)
 from .fit.decoupled import LINKS
 from .fit.joints import check_lengths
 from .loads import LoadSet
@@ -68,8 +55,8 @@ SECTIONS = {
     "beam": ("length", "EI", "curvature", "name"),
     "loads": ("kind", "f", "psi", "fx", "fy", "m"),
     "prb": ("dof", "lengths", "links"),
-    "mesh": MESH_KEYS,
-    "solver": SOLVER_KEYS,
+    "mesh": sections.MESH_KEYS,
+    "solver": sections.SOLVER_KEYS,
 }
 REQUIRED_SECTIONS = ("beam", "loads")
 #: What to give for each required entry, used in the "is missing" messages.
@@ -117,7 +104,7 @@ def _read_beam(r: ConfigReader, data: dict) -> Beam:
     length = r.number("beam.length", b["length"], positive=True)
     EI = r.profile("beam.EI", b["EI"])
     curvature = r.profile("beam.curvature", b.get("curvature", 0.0))
-    name = read_name(r, b, "beam.name")
+    name = sections.read_name(r, b, "beam.name")
     try:
         return Beam(length, EI, curvature, name=name)
     except ValueError as exc:
@@ -131,14 +118,14 @@ def _read_beam(r: ConfigReader, data: dict) -> Beam:
 def _read_loads(r: ConfigReader, data: dict) -> tuple[LoadSet, dict]:
     """``[loads]``: a polar (f, ψ, m) or grid (fx, fy, m) load set, and its plain record with units."""
     ld = r.table(data["loads"], "loads", SECTIONS["loads"], ("kind",))
-    kind = read_load_kind(r, ld, LOAD_KINDS)
+    kind = sections.read_load_kind(r, ld, LOAD_KINDS)
     components = LOAD_KINDS[kind]
-    spec = read_load_ranges(r, ld, components)
+    spec = sections.read_load_ranges(r, ld, components)
     try:
         loads = LoadSet.polar(**spec) if kind == "polar" else LoadSet.grid(**spec)
     except ValueError as exc:  # e.g. a ψ range beyond 2π (degrees given for radians)
         raise ConfigError(f"{r.source}: [loads]: {' '.join(str(exc).split())}") from None
-    return loads, {**load_spec(kind, spec), "units": {c: LOAD_UNITS[c] for c in components}}
+    return loads, {**sections.load_spec(kind, spec), "units": {c: LOAD_UNITS[c] for c in components}}
 
 
 def parse_config(data: dict, source: str = "<config>") -> Config:
@@ -161,20 +148,20 @@ def parse_config(data: dict, source: str = "<config>") -> Config:
         On any unknown key, missing required key, wrong type or out-of-range value.
     """
     r = ConfigReader(source, REQUIRED_HINTS)
-    read_document(r, data, SECTIONS, REQUIRED_SECTIONS)
+    sections.read_document(r, data, SECTIONS, REQUIRED_SECTIONS)
     beam = _read_beam(r, data)
     loads, spec = _read_loads(r, data)
-    p, dofs, lengths = read_prb(r, data, SECTIONS["prb"], check_lengths, beam.length)
+    p, dofs, lengths = sections.read_prb(r, data, SECTIONS["prb"], check_lengths, beam.length)
     links = p.get("links", "arc")
     if links not in LINKS:
         r.fail("prb.links", links, f"must be one of {', '.join(repr(k) for k in LINKS)}")
-    mesh = read_mesh(r, data)
+    mesh = sections.read_mesh(r, data)
     try:  # the unloaded shape must be resolvable on this mesh (a member that coils 1e5 times is not)
         mesh.check_member(beam)
     except ValueError as exc:
         r.fail("beam.curvature", data["beam"].get("curvature", 0.0), f"{exc} ([mesh] intervals = {mesh.intervals})")
     return Config(source=source, beam=beam, loads=loads, load_spec=spec, dof=dofs, lengths=lengths, mesh=mesh,
-                  solver=read_solver(r, data), links=links)
+                  solver=sections.read_solver(r, data), links=links)
 
 
 def load_config(path) -> Config:
@@ -187,6 +174,7 @@ def load_config(path) -> Config:
     Returns
     -------
     Config
+        Its ``source`` the path, its member named after the file unless ``[beam] name`` is given.
 
     Raises
     ------

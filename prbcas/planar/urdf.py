@@ -36,18 +36,7 @@ from __future__ import annotations
 import math
 import xml.etree.ElementTree as ET
 
-from ..io.robot_xml import (
-    BASE_RGBA,
-    SEGMENT_RGBA,
-    num,
-    urdf_cylinder,
-    urdf_gazebo_springs,
-    urdf_limit,
-    urdf_link,
-    urdf_revolute,
-    urdf_robot,
-    urdf_tip,
-)
+from ..io import robot_xml as rx
 from .chain import PRBModel
 from .robot_layout import RigidChain, rigid_chain
 
@@ -58,23 +47,26 @@ def _p(namespace: str, tag: str) -> str:
 
 def _segment_visual(link, length: float, radius: float, material: str) -> None:
     # URDF cylinders lie along z: turned onto the segment's x, centred on it
-    urdf_cylinder(link, (0.5 * length, 0.0, 0.0), (0.0, 0.5 * math.pi, 0.0), length, radius, material)
+    rx.urdf_cylinder(link, (0.5 * length, 0.0, 0.0), (0.0, 0.5 * math.pi, 0.0), length, radius, material)
+
+
+def _comment(chain: RigidChain) -> str:
+    """What the file's comment says after the units: the joint variables, the springs, the mass."""
+    mass = (f" Massless PRB: regularising inertia k*tau^2 about each joint, tau = {chain.regularising_time:g} s."
+            if chain.massless else "")
+    return ("Joint variable q_i = prbcas phi_i (zero = straight chain, unloaded = phi0). Springs: <prbcas:spring> "
+            "in each joint and <gazebo> springStiffness/springReference." + mass + " ")
 
 
 def planar_chain_urdf(chain: RigidChain, model: PRBModel, name: str, velocity_limit: float,
                       namespace: str) -> ET.Element:
     """The ``<robot>`` element of a planar rigid chain (module notes)."""
+    root = rx.urdf_robot(name, chain, "", _comment(chain), namespace)
     labels = chain.labels
-    root = urdf_robot(name, (
-        f" prbcas PRB model: units length {labels['length']}, stiffness {labels['stiffness']}, mass "
-        f"{labels['mass']}, angles {labels['angle']}. Joint variable q_i = prbcas phi_i (zero = straight chain, "
-        "unloaded = phi0). Springs: <prbcas:spring> in each joint and <gazebo> springStiffness/springReference."
-        + (f" Massless PRB: regularising inertia k*tau^2 about each joint, tau = {chain.regularising_time:g} s."
-           if chain.massless else "") + " "), namespace)
     ET.SubElement(root, _p(namespace, "model"), units=chain.units, dof=str(model.dof),
-                  tip_offset=num(model.tip_offset), base_length=num(chain.base_length), length_unit=labels["length"],
-                  stiffness_unit=labels["stiffness"])
-    for material, rgba in (("prbcas_segment", SEGMENT_RGBA), ("prbcas_base", BASE_RGBA)):
+                  tip_offset=rx.num(model.tip_offset), base_length=rx.num(chain.base_length),
+                  length_unit=labels["length"], stiffness_unit=labels["stiffness"])
+    for material, rgba in (("prbcas_segment", rx.SEGMENT_RGBA), ("prbcas_base", rx.BASE_RGBA)):
         ET.SubElement(ET.SubElement(root, "material", name=material), "color", rgba=rgba)
     base = ET.SubElement(root, "link", name="base")
     if chain.base_length > 0:
@@ -83,17 +75,17 @@ def planar_chain_urdf(chain: RigidChain, model: PRBModel, name: str, velocity_li
     springs = []
     for body in chain.bodies:
         (spec,) = body.joints  # planar: one revolute joint about z per segment
-        joint = urdf_revolute(root, spec.name, parent, body.name, spec.axis, body.offset)
+        joint = rx.urdf_revolute(root, spec.name, parent, body.name, spec.axis, body.offset)
         effort = spec.stiffness * max(spec.reference - spec.lower, spec.upper - spec.reference)
-        urdf_limit(joint, spec.lower, spec.upper, effort, velocity_limit, spec.damping)
-        ET.SubElement(joint, _p(namespace, "spring"), stiffness=num(spec.stiffness), reference=num(spec.reference),
-                      unit=labels["stiffness"])
+        rx.urdf_limit(joint, spec.lower, spec.upper, effort, velocity_limit, spec.damping)
+        ET.SubElement(joint, _p(namespace, "spring"), stiffness=rx.num(spec.stiffness),
+                      reference=rx.num(spec.reference), unit=labels["stiffness"])
         springs.append((spec.name, spec.stiffness, spec.reference))
-        link = urdf_link(root, body)
+        link = rx.urdf_link(root, body)
         _segment_visual(link, body.length, chain.radius, "prbcas_segment")
         parent = body.name
-    urdf_tip(root, parent, chain.tip_position, (0.0, 0.0, chain.tip_angle))
-    urdf_gazebo_springs(root, springs)
+    rx.urdf_tip(root, parent, chain.tip_position, (0.0, 0.0, chain.tip_angle))
+    rx.urdf_gazebo_springs(root, springs)
     return root
 
 

@@ -33,20 +33,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..io import config_sections as sections
 from ..io.config_reader import ConfigError, ConfigReader, read_toml
-from ..io.config_sections import (
-    MESH_KEYS,
-    SOLVER_KEYS,
-    MemberConfig,
-    load_spec,
-    read_document,
-    read_load_kind,
-    read_load_ranges,
-    read_mesh,
-    read_name,
-    read_prb,
-    read_solver,
-)
 from .fit import check_lengths
 from .loads import COLUMNS, SpatialLoadSet
 from .member import Rod
@@ -55,8 +43,8 @@ SECTIONS = {
     "member": ("kind", "length", "EI", "GJ", "curvature", "name"),
     "loads": ("kind", "f", "directions", "m", "moment_axes", *COLUMNS),
     "prb": ("dof", "lengths"),
-    "mesh": MESH_KEYS,
-    "solver": SOLVER_KEYS,
+    "mesh": sections.MESH_KEYS,
+    "solver": sections.SOLVER_KEYS,
 }
 LOAD_KINDS = {"spherical": ("f", "directions", "m", "moment_axes"), "grid": COLUMNS}
 #: What to give for a required entry, used in the "is missing" messages.
@@ -66,7 +54,7 @@ REQUIRED_HINTS = {
 
 
 @dataclass(kw_only=True)
-class SpatialConfig(MemberConfig):
+class SpatialConfig(sections.MemberConfig):
     """A validated spatial configuration: the fields of :class:`~prbcas.io.config_sections.MemberConfig`
     and ``rod``, a :class:`~prbcas.spatial.Rod`."""
 
@@ -101,7 +89,7 @@ def _read_member(r: ConfigReader, data: dict) -> Rod:
     EI = _profiles(r, "member.EI", mb["EI"], (2,))
     GJ = r.profile("member.GJ", mb["GJ"])
     curvature = _profiles(r, "member.curvature", mb.get("curvature", 0.0), (3,))
-    name = read_name(r, mb, "member.name")
+    name = sections.read_name(r, mb, "member.name")
     try:
         return Rod(length, EI, GJ, curvature=curvature, name=name)
     except ValueError as exc:
@@ -130,16 +118,16 @@ def _spherical_spec(r: ConfigReader, ld: dict) -> dict:
 def _read_loads(r: ConfigReader, data: dict) -> tuple[SpatialLoadSet, dict]:
     """``[loads]``: a spherical or grid (fx … mz) spatial load set, and its plain record."""
     ld = r.table(data["loads"], "loads", SECTIONS["loads"], ("kind",))
-    kind = read_load_kind(r, ld, LOAD_KINDS, what="key")
+    kind = sections.read_load_kind(r, ld, LOAD_KINDS, what="key")
     if kind == "spherical":
         spec, build = _spherical_spec(r, ld), SpatialLoadSet.spherical
     else:
-        spec, build = read_load_ranges(r, ld, COLUMNS), SpatialLoadSet.grid
+        spec, build = sections.read_load_ranges(r, ld, COLUMNS), SpatialLoadSet.grid
     try:
         loads = build(**spec)
     except ValueError as exc:
         r.fail("loads", ld, str(exc))
-    return loads, load_spec(kind, spec)
+    return loads, sections.load_spec(kind, spec)
 
 
 def parse_spatial_config(data: dict, source: str = "<config>") -> SpatialConfig:
@@ -151,16 +139,16 @@ def parse_spatial_config(data: dict, source: str = "<config>") -> SpatialConfig:
         On any unknown key, missing key, wrong type or out-of-range value.
     """
     r = ConfigReader(source, REQUIRED_HINTS)
-    read_document(r, data, SECTIONS)
+    sections.read_document(r, data, SECTIONS)
     for sec in ("member", "loads"):
         if sec not in data:
             raise ConfigError(f"{source}: [{sec}] is missing; a spatial config needs [member] (kind = \"spatial\", "
                               "length, EI, GJ) and [loads]")
     rod = _read_member(r, data)
     loads, spec = _read_loads(r, data)
-    _, dofs, lengths = read_prb(r, data, SECTIONS["prb"], check_lengths, rod.length)
+    _, dofs, lengths = sections.read_prb(r, data, SECTIONS["prb"], check_lengths, rod.length)
     return SpatialConfig(source=source, rod=rod, loads=loads, load_spec=spec, dof=dofs, lengths=lengths,
-                         mesh=read_mesh(r, data), solver=read_solver(r, data))
+                         mesh=sections.read_mesh(r, data), solver=sections.read_solver(r, data))
 
 
 def load_spatial_config(path) -> SpatialConfig:

@@ -46,17 +46,7 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 
-from ..io.robot_xml import (
-    SEGMENT_RGBA,
-    urdf_cylinder,
-    urdf_gazebo_springs,
-    urdf_limit,
-    urdf_link,
-    urdf_revolute,
-    urdf_robot,
-    urdf_tip,
-    vec,
-)
+from ..io import robot_xml as rx
 from .chain import SpatialPRBModel
 from .robot_layout import (
     SpatialRigidChain,
@@ -72,6 +62,10 @@ from .robot_layout import (
 
 #: Cardan axes of the revolute triplet, in the order composed: x (d1), y (d2), z (d3).
 TRIPLET_AXES = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+#: What the file's comment says after the units.
+COMMENT = ("Spherical joint i = revolute joint_i_1 (x), joint_i_2 (y), joint_i_3 (z): Cardan angles with "
+           "exp(phi_i) = Rx Ry Rz (phi_i the prbcas rotation vector). Exact springs in <prbcas:spherical_spring> "
+           "(diagonal K on phi); the <gazebo> per-axis springs are a first-order approximation. ")
 #: Half-range of the middle (y) angle: just inside the Cardan singularity at ±π/2.
 MIDDLE_LIMIT = 0.5 * math.pi - 1e-6
 
@@ -99,17 +93,12 @@ def phi_rate_map(phi) -> np.ndarray:
 def spatial_chain_urdf(chain: SpatialRigidChain, model: SpatialPRBModel, name: str, velocity_limit: float,
                        namespace: str) -> ET.Element:
     """The ``<robot>`` element of a spatial rigid chain (module notes)."""
+    root = rx.urdf_robot(name, chain, "spatial ", COMMENT, namespace)
     labels = chain.labels
-    root = urdf_robot(name, (
-        f" prbcas spatial PRB model: units length {labels['length']}, stiffness {labels['stiffness']}, mass "
-        f"{labels['mass']}, angles rad. Spherical joint i = revolute joint_i_1 (x), joint_i_2 (y), joint_i_3 (z): "
-        "Cardan angles with exp(phi_i) = Rx Ry Rz (phi_i the prbcas rotation vector). Exact springs in "
-        "<prbcas:spherical_spring> (diagonal K on phi); the <gazebo> per-axis springs are a first-order "
-        "approximation. "), namespace)
     ET.SubElement(root, f"{{{namespace}}}model", kind="spatial-prb", units=chain.units, dof=str(model.dof),
-                  tip_offset=vec(model.tip_offset), length_unit=labels["length"], stiffness_unit=labels["stiffness"],
+                  tip_offset=rx.vec(model.tip_offset), length_unit=labels["length"], stiffness_unit=labels["stiffness"],
                   coordinates="rotation_vector; urdf q_i = cardan_xyz(exp(phi_i))")
-    ET.SubElement(ET.SubElement(root, "material", name="prbcas_segment"), "color", rgba=SEGMENT_RGBA)
+    ET.SubElement(ET.SubElement(root, "material", name="prbcas_segment"), "color", rgba=rx.SEGMENT_RGBA)
     ET.SubElement(root, "link", name="base")
     parent = "base"
     springs = []
@@ -117,13 +106,13 @@ def spatial_chain_urdf(chain: SpatialRigidChain, model: SpatialPRBModel, name: s
         parent = _triplet(root, chain, i, parent, velocity_limit, springs)
         spec = body.joint
         names = " ".join(f"joint_{i + 1}_{j + 1}" for j in range(3))
-        ET.SubElement(root, f"{{{namespace}}}spherical_spring", joints=names, stiffness=vec(spec.stiffness),
-                      reference=vec(spec.reference), coordinates="rotation_vector", unit=labels["stiffness"])
-        link = urdf_link(root, body)  # URDF cylinders lie along z, as the segment
-        urdf_cylinder(link, (0.0, 0.0, 0.5 * body.length), (0.0, 0.0, 0.0), body.length, chain.radius,
+        ET.SubElement(root, f"{{{namespace}}}spherical_spring", joints=names, stiffness=rx.vec(spec.stiffness),
+                      reference=rx.vec(spec.reference), coordinates="rotation_vector", unit=labels["stiffness"])
+        link = rx.urdf_link(root, body)  # URDF cylinders lie along z, as the segment
+        rx.urdf_cylinder(link, (0.0, 0.0, 0.5 * body.length), (0.0, 0.0, 0.0), body.length, chain.radius,
                       "prbcas_segment")
-    urdf_tip(root, parent, chain.tip_position, roll_pitch_yaw(chain.tip_rotation))
-    urdf_gazebo_springs(root, springs)
+    rx.urdf_tip(root, parent, chain.tip_position, roll_pitch_yaw(chain.tip_rotation))
+    rx.urdf_gazebo_springs(root, springs)
     return root
 
 
@@ -140,9 +129,9 @@ def _triplet(root, chain: SpatialRigidChain, i: int, parent: str, velocity_limit
             xyz, rpy = body.offset, (roll_pitch_yaw(chain.base_rotation) if i == 0 else (0.0, 0.0, 0.0))
         else:
             xyz, rpy = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
-        joint = urdf_revolute(root, name, parent, children[j], TRIPLET_AXES[j], xyz, rpy)
+        joint = rx.urdf_revolute(root, name, parent, children[j], TRIPLET_AXES[j], xyz, rpy)
         half = MIDDLE_LIMIT if j == 1 else math.pi
-        urdf_limit(joint, -half, half, spec.stiffness[j] * half, velocity_limit, spec.damping)
+        rx.urdf_limit(joint, -half, half, spec.stiffness[j] * half, velocity_limit, spec.damping)
         springs.append((name, spec.stiffness[j], q0[j]))
         if j < 2:
             ET.SubElement(root, "link", name=children[j])  # massless: no <inertial>
