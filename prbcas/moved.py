@@ -65,6 +65,7 @@ MOVED = {
     "prbcas.spatial.results": "prbcas.spatial.solution",
     "prbcas.spatial.command": "prbcas.cli.spatial",
     "prbcas.estimation.command": "prbcas.cli.estimate",
+    "prbcas.io.rigid_chain": "prbcas.planar.robot_layout",
 }
 
 
