@@ -13,8 +13,7 @@ import pytest
 
 import prbcas
 from prbcas.core import executors as parallel
-from prbcas.planar import sweep
-from prbcas.planar import compiled, newton, solvers
+from prbcas.planar import compiled, newton, solvers, sweep
 from prbcas.planar.collocation import discretise
 
 

@@ -14,10 +14,10 @@ import csv
 import importlib.util
 import json
 import xml.etree.ElementTree as ET
-from pathlib import Path
 
 import numpy as np
 import pytest
+from paths import CONFIGS, STUDIES
 from scipy.linalg import eigh
 from scipy.optimize import brentq
 
@@ -55,7 +55,7 @@ def random_model(n=4, base_length=1.5, seed=0):
 
 def ctr_model(dof=5):
     """The CTR inner tube of Section V-B fitted by Algorithm 2 on a small polar load set."""
-    cfg = prbcas.load_config(Path(__file__).parents[1] / "studies" / "configs" / "ctr_inner_tube.toml")
+    cfg = prbcas.load_config(CONFIGS / "ctr_inner_tube.toml")
     loads = prbcas.LoadSet.polar(f=(0, 0.0075, 3), psi=(0, 2 * np.pi, 5), m=(0, 0.2, 3))
     return prbcas.fit_prb(cfg.beam, loads, dof=dof)
 
@@ -375,7 +375,7 @@ def test_mujoco_example_study_quick(tmp_path, monkeypatch, mujoco, pin):
     PRB-vs-continuum tip difference is the model error, below 2% of S for these loads (Fig. 3: 0.13 mm
     for 3 DoF at 10 mN, 0.5% of S)."""
     monkeypatch.setenv("PRBCAS_STUDIES_OUT", str(tmp_path))
-    path = Path(__file__).resolve().parents[1] / "studies" / "mujoco_example.py"
+    path = STUDIES / "mujoco_example.py"
     spec = importlib.util.spec_from_file_location("study_mujoco_example", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)

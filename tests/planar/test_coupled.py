@@ -8,6 +8,7 @@ import dataclasses
 import casadi as ca
 import numpy as np
 import pytest
+from paths import STUDIES
 
 import prbcas
 from prbcas.planar.fit.coupled import fit_prb_coupled, objectives
@@ -288,9 +289,8 @@ def test_straight_member_chain_stays_on_axis():
 
 def _study():
     import importlib.util
-    from pathlib import Path
 
-    path = Path(__file__).resolve().parents[1] / "studies" / "alg1_vs_alg2.py"
+    path = STUDIES / "alg1_vs_alg2.py"
     spec = importlib.util.spec_from_file_location("study_alg1_vs_alg2", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)

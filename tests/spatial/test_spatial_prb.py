@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from paths import CONFIGS, STUDIES
 from scipy.optimize import minimize
 
 import prbcas
@@ -180,10 +181,9 @@ def test_export_writes_functions_that_reproduce_the_model(tmp_path):
 def test_spatial_study_quick_run_writes_its_tables_and_figures(tmp_path, monkeypatch):
     import csv
     import importlib.util
-    from pathlib import Path
 
     monkeypatch.setenv("PRBCAS_STUDIES_OUT", str(tmp_path))
-    path = Path(__file__).resolve().parents[1] / "studies" / "spatial_ctr.py"
+    path = STUDIES / "spatial_ctr.py"
     spec = importlib.util.spec_from_file_location("study_spatial_ctr", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
@@ -202,12 +202,11 @@ def test_spatial_study_quick_run_writes_its_tables_and_figures(tmp_path, monkeyp
 
 
 def test_spatial_config_builds_the_study_member_and_refuses_bad_entries(tmp_path):
-    from pathlib import Path
 
     from prbcas.io.config import ConfigError
     from prbcas.spatial.config import is_spatial, load_spatial_config, parse_spatial_config
 
-    path = Path(__file__).resolve().parents[1] / "studies" / "configs" / "spatial_ctr.toml"
+    path = CONFIGS / "spatial_ctr.toml"
     cfg = load_spatial_config(path)
     s = np.linspace(0, 27, 5)
     assert np.allclose(cfg.rod.stiffness(s), CTR.stiffness(s), rtol=1e-14, atol=0)

@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+from paths import STUDIES
 
 import prbcas
 from prbcas import cli
@@ -162,10 +163,9 @@ def test_cli_fit_links(tmp_path):
 def test_chord_links_study_quick(tmp_path, monkeypatch):
     """studies/chord_links.py (run by ``prbcas reproduce chord-links``) in quick mode writes its tables."""
     import importlib.util
-    from pathlib import Path
 
     monkeypatch.setenv("PRBCAS_STUDIES_OUT", str(tmp_path))
-    path = Path(__file__).resolve().parents[1] / "studies" / "chord_links.py"
+    path = STUDIES / "chord_links.py"
     spec = importlib.util.spec_from_file_location("study_chord_links", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)

@@ -14,6 +14,7 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
+from paths import STUDIES
 from scipy.optimize import root
 
 import prbcas
@@ -376,10 +377,9 @@ def test_mujoco_spatial_study_quick(tmp_path, monkeypatch, mujoco, pin):
     difference is the model's own error, a sanity bound of 2% of S as for the planar study."""
     import csv
     import importlib.util
-    from pathlib import Path
 
     monkeypatch.setenv("PRBCAS_STUDIES_OUT", str(tmp_path))
-    path = Path(__file__).resolve().parents[1] / "studies" / "mujoco_spatial.py"
+    path = STUDIES / "mujoco_spatial.py"
     spec = importlib.util.spec_from_file_location("study_mujoco_spatial", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)

@@ -15,10 +15,9 @@ import matplotlib
 matplotlib.use("Agg")
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
+from paths import STUDIES  # noqa: E402
 
 from prbcas import plotting  # noqa: E402
-
-STUDIES = Path(__file__).resolve().parents[1] / "studies"
 
 
 def load(name):

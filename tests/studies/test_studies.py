@@ -11,12 +11,11 @@ from __future__ import annotations
 
 import csv
 import importlib.util
-from pathlib import Path
 
 import numpy as np
 import pytest
+from paths import STUDIES  # noqa: E402
 
-STUDIES = Path(__file__).resolve().parents[1] / "studies"
 SCRIPTS = ["v_a_catheter", "v_b_ctr", "v_c_variable_curvature", "v_d_variable_stiffness", "v_e_variable_length"]
 
 

@@ -11,6 +11,7 @@ import json
 
 import numpy as np
 import pytest
+from paths import STUDIES
 
 import prbcas
 from prbcas import cli
@@ -84,11 +85,10 @@ def main(quick=False, progress=True):
 @pytest.fixture()
 def fake_checkout(tmp_path, monkeypatch):
     """A checkout whose studies/ holds the real _common.py and one tiny study named like v_b_ctr.py."""
-    from pathlib import Path
 
     studies = tmp_path / "checkout" / "studies"
     studies.mkdir(parents=True)
-    real = Path(__file__).resolve().parents[1] / "studies" / "_common.py"
+    real = STUDIES / "_common.py"
     (studies / "_common.py").write_text(real.read_text())
     (studies / "v_b_ctr.py").write_text(FAKE_STUDY)
     monkeypatch.setattr(cli, "studies_dir", lambda: studies)

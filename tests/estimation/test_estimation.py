@@ -16,10 +16,10 @@ from __future__ import annotations
 import json
 import shutil
 import subprocess
-from pathlib import Path
 
 import numpy as np
 import pytest
+from paths import CONFIGS
 from scipy.optimize import least_squares
 
 import prbcas
@@ -444,7 +444,7 @@ def test_prb_method_rejects_curvatures_and_uncovered_segments(ctr_prb3):
 
 
 # -- the command line ---------------------------------------------------------------------------------
-CONFIG = str(Path(__file__).resolve().parent.parent / "studies" / "configs" / "ctr_inner_tube.toml")
+CONFIG = str(CONFIGS / "ctr_inner_tube.toml")
 
 
 def test_cli_estimate_json_and_bad_files(tmp_path, capsys):

@@ -2,15 +2,13 @@
 
 import copy
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
+from paths import CONFIGS  # noqa: E402
 
 from prbcas import Beam, LoadSet
 from prbcas.io.config import ConfigError, load_config, parse_config
-
-CONFIGS = Path(__file__).resolve().parent.parent / "studies" / "configs"
 
 PRESETS = {
     "catheter": (Beam.catheter, 3410),
