@@ -16,7 +16,7 @@ the 7.5 mN of the fitting loads). A simulation that has not settled (‖q̇‖�
 the time limit) is reported as such in the table, not dropped.
 
 It also checks the exported files in both engines over many loads and configurations (the checks of
-tests/test_robotics.py at scale): ``studies/results/mujoco_ctr_agreement.{csv,md}``.
+tests/io/test_robotics.py at scale): ``studies/results/mujoco_ctr_agreement.{csv,md}``.
 
 Writes ``studies/results/mujoco_ctr.{csv,md}``, the exported model ``studies/results/mujoco_ctr_prb_n{N}.xml``
 (open it with ``python -m mujoco.viewer --mjcf=...``) and ``figures/mujoco_ctr.png``.
@@ -84,7 +84,7 @@ def wrap(a):
 
 
 def agreement(mujoco, pin, model: prbcas.PRBModel, loads: prbcas.LoadSet, n_random: int, seed: int = 0) -> dict:
-    """The engines against prbcas's chain, as in tests/test_robotics.py but over many loads/configurations.
+    """The engines against prbcas's chain, as in tests/io/test_robotics.py but over many loads/configurations.
 
     * MuJoCo tip site at qpos = φ0 vs :meth:`PRBModel.tip` (mm, rad);
     * at prbcas's equilibrium of every load, ‖qfrc_spring + Jᵀw (mj_applyFT at the tip site)‖∞ relative

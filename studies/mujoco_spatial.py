@@ -91,7 +91,7 @@ def simulate(mujoco, model, wrench) -> dict:
 
 
 def agreement(mujoco, pin, model, loads, n_random: int, seed: int = 0) -> dict:
-    """Both files in the engines against prbcas's chain (as tests/test_robotics_spatial.py, at scale).
+    """Both files in the engines against prbcas's chain (as tests/io/test_robotics_spatial.py, at scale).
 
     Random configurations are φ0 + N(0, 0.5²) per component. Positions in mm, angles in rad;
     Jacobian errors relative to max|J|; the force balance relative to max|mj_applyFT's force|.

@@ -23,7 +23,7 @@ class Mesh:
     """Collocation mesh: ``intervals`` equal intervals with polynomials of ``degree``.
 
     The defaults give a tip pose accurate to better than 1e-8·S on the paper's members over their
-    load ranges (``tests/test_continuum.py`` checks it against closed-form solutions).
+    load ranges (``tests/planar/test_continuum.py`` checks it against closed-form solutions).
 
     Limits, checked before anything is allocated:
 

@@ -183,7 +183,7 @@ def main() -> None:
         "Reading: the compiled C Jacobian is what a kHz controller should call; from Python, per-call "
         "overhead (ctypes or CasADi's argument conversion) dominates, and batching through `map` recovers most "
         "of the VM's speed. The ctypes, VM and batched-VM results are checked against `PRBModel.jacobian` "
-        "to 1e-12 in the script (the C loop runs the same compiled code; `tests/test_export.py` checks it "
+        "to 1e-12 in the script (the C loop runs the same compiled code; `tests/io/test_export.py` checks it "
         "from C). The C cost is dominated by the n sines and n cosines of the chain angles.",
         "",
     ]

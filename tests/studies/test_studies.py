@@ -113,7 +113,7 @@ def test_the_studies_pure_moment_loads_give_eq14s_closed_form(study, beam_name):
     """Eq. (14) under pure moments on a uniform member, closed form: the member bends into an arc,
     each chord turns by κl (the first by κl/2) under M = EI κ, so k1 = 2EI/l and k_i = EI/l exactly.
     Fitted on the pure-moment loads of the study's own load set; the continuum tip is converged to
-    1e-8·S (tests/test_continuum.py), hence the 1e-6 relative tolerance."""
+    1e-8·S (tests/planar/test_continuum.py), hence the 1e-6 relative tolerance."""
     import prbcas
 
     mod = load(study)

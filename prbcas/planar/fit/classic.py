@@ -11,7 +11,7 @@ Stiffness convention
 --------------------
 The 3R models (Su 2009; Chen, Xiong and Huang 2011) give dimensionless coefficients k̄_i with
 k_i = k̄_i·EI/L, L the length of the whole beam (not of a segment). Two checks support this reading
-and are in ``tests/test_classic.py``: under a pure end moment M the chain's tip rotation is
+and are in ``tests/planar/test_classic.py``: under a pure end moment M the chain's tip rotation is
 M·Σ 1/k_i = (ML/EI)·Σ 1/k̄_i, and Σ 1/k̄_i = 1.007 (Su) and 0.999 (Chen), i.e. the exact circular
 arc θ = ML/EI of a uniform beam; and under a vertical end force the tip then stays within 2% of L
 of the elliptic-integral solution up to α² = PL²/EI = 10 (measured: Su 1.91%, Chen 1.44%).
@@ -148,7 +148,7 @@ def su_3r(beam: Beam) -> PRBModel:
 
     The stiffness convention k = k̄·EI/L (L the beam length) is the one under which the pure-moment
     rotation is the exact arc (Σ 1/k̄_i = 1.007) and the vertical-force tip error stays within 2%
-    of L up to α² = 10 (measured 1.91%; see the module notes and ``tests/test_classic.py``). Su
+    of L up to α² = 10 (measured 1.91%; see the module notes and ``tests/planar/test_classic.py``). Su
     reports a largest error of 1.2% against FEA; his error measure and load domain differ from
     the tip distance over α² <= 10 used here.
 
