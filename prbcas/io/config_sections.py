@@ -22,12 +22,10 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..core.limits import MAX_DOF, MAX_NESTING, nesting_depth
+from ..core.limits import MAX_DOF, MAX_LOADS, MAX_NESTING, nesting_depth
 from ..core.mesh import Mesh
 from .config_reader import ConfigError, ConfigReader
 
-#: Largest number of loads accepted from a config file.
-MAX_LOADS = 10_000_000
 #: The continuum solvers a config may name.
 SOLVERS = ("newton", "ipopt")
 #: Keys of the sections read here.

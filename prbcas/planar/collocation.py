@@ -5,7 +5,7 @@ The equilibrium of Eq. (1)-(3) is the minimiser of the potential energy
     Π[θ] = ∫₀^S ½·EI(s)·(θ′ − κ0)² ds − fx·x(S) − fy·y(S) − m·θ(S),
     x′ = cos θ,  y′ = sin θ,  θ(0) = x(0) = y(0) = 0,
 
-an optimal-control problem with state (θ, x, y) and control u = θ′ (DESIGN.md). Its stationarity
+an optimal-control problem with state (θ, x, y) and control u = θ′ (docs/algorithms.md). Its stationarity
 conditions are the first-order system θ′ = m/EI + κ0, m′ = fx·sin θ − fy·cos θ, m(S) = m_t, i.e.
 Eq. (3) without EI′ or r′.
 

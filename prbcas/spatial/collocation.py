@@ -1,6 +1,6 @@
 """Gauss-Legendre collocation of the spatial Kirchhoff rod's equilibrium equations.
 
-The equations (dead tip force F and moment M in the base frame, DESIGN.md):
+The equations (dead tip force F and moment M in the base frame; conventions in docs/guide.md):
 
     p′ = d3,  R′ = R û,  n′ = 0,  m′ = −p′ × n,  m = R K (u − u0),  p(0) = 0, R(0) = R_base,
     n(S) = F,  m(S) = M.

@@ -10,7 +10,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-#: Material frame of the clamped end, columns d1 = +y, d2 = +z, d3 = +x (DESIGN.md, spatial members).
+#: Material frame of the clamped end, columns d1 = +y, d2 = +z, d3 = +x (docs/guide.md, conventions).
 BASE_FRAME = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
 #: Its quaternion: 120° about (1, 1, 1)/√3.
 BASE_QUATERNION = np.array([0.5, 0.5, 0.5, 0.5])

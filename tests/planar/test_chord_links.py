@@ -19,7 +19,7 @@ def _small_loads(f_max, m_lo, m_hi):
 def test_straight_member_chord_and_arc_links_give_the_same_model():
     """On a straight member every chord is its arc: lengths and the refitted stiffness agree to round-off.
 
-    The pure-moment case also has a closed form (k1 = 2EI/l, k_i = EI/l, DESIGN.md), met by both.
+    The pure-moment case also has a closed form (k1 = 2EI/l, k_i = EI/l, Eq. 14 on arcs), met by both.
     """
     beam = prbcas.Beam(40.0, 25.0)
     loads = prbcas.LoadSet.grid(fx=(-0.02, 0.02, 3), fy=(-0.02, 0.02, 3), m=(-0.3, 0.3, 3))

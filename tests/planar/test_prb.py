@@ -267,7 +267,7 @@ def test_chord_angles_follow_the_tangent_beyond_pi_per_segment():
 
 def test_fit_under_moments_turning_ten_radians():
     """The 50 mm wire (EI = 300 N·mm²) under m up to 60 N·mm (tip rotation 10 rad), 3 DoF: pure moments
-    bend it into arcs, so Eq. (14) gives exactly k1 = 2EI/l, k2 = k3 = EI/l = 18 N·mm/rad (DESIGN.md)."""
+    bend it into arcs, so Eq. (14) gives exactly k1 = 2EI/l, k2 = k3 = EI/l = 18 N·mm/rad (Eq. 14 on arcs)."""
     beam = prbcas.Beam(50.0, 300.0)
     loads = prbcas.LoadSet.grid(m=(0, 60, 13))
     sol = prbcas.solve_beams(beam, loads)

@@ -89,7 +89,7 @@ def test_cartesian_compliance_matches_finite_differences_of_equilibria():
 def test_pure_moments_on_a_uniform_straight_rod_give_the_closed_form_stiffness():
     """Pure moments bend a uniform straight rod into arcs and twist it uniformly; chords of an arc
     are parallel to its mid-segment tangent, so Eq. (14) gives k_1 = 2·EI/l and k_i = EI/l per
-    axis (DESIGN.md), with GJ for the twist, exactly."""
+    axis (prbcas.spatial.member conventions), with GJ for the twist, exactly."""
     EI1, EI2, GJ, S, n = 80.0, 60.0, 50.0, 30.0, 4
     rod = Rod(S, (EI1, EI2), GJ)
     mags = [-0.3, -0.1, 0.1, 0.3]
