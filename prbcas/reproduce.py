@@ -1,14 +1,17 @@
 """``prbcas reproduce``: the registry of study scripts and how they are run.
 
-Each study is a script in the checkout's ``studies/`` folder with a ``main(quick=False,
-progress=True)`` function (paper Section V-A … V-E, and the extensions). They are loaded by path,
-run one after the other, and a study that crashes or returns non-zero is reported and counted
-without stopping the others. Studies that need an optional extra are skipped with a notice where it
-is not installed.
+Each study is a module of the checkout's ``studies`` package (``studies/NAME.py``, also run as
+``python -m studies.NAME``) with a ``main(quick=False, progress=True)`` function (paper Section
+V-A … V-E, and the extensions). They are imported as ``studies.NAME`` from the checkout the
+package was imported from (:func:`studies_package`), run one after the other, and a study that
+crashes or returns non-zero is reported and counted without stopping the others. Studies that need
+an optional extra are skipped with a notice where it is not installed.
 """
 
 from __future__ import annotations
 
+import importlib
+import importlib.machinery
 import importlib.util
 import os
 import sys
@@ -51,13 +54,62 @@ def select(folder: Path, name: str) -> tuple[list, list]:
     return names, paths
 
 
+#: The name the studies' folder is imported under.
+PACKAGE = "studies"
+
+
+def _package_folder(module) -> Path | None:
+    paths = list(getattr(module, "__path__", []) or [])
+    return Path(paths[0]).resolve() if paths else None
+
+
+@contextmanager
+def studies_package(folder: Path):
+    """While the block runs, ``import studies`` is the package in ``folder``, its parent on ``sys.path``.
+
+    A ``studies`` package already imported from ``folder`` is used as it is. One imported from
+    elsewhere (another checkout) is set aside with its submodules and put back afterwards; the
+    modules imported from ``folder`` in the block are then dropped again.
+    """
+    folder = Path(folder).resolve()
+    current = sys.modules.get(PACKAGE)
+    root = str(folder.parent)
+    added = root not in sys.path
+    if added:
+        sys.path.insert(0, root)
+    if current is not None and _package_folder(current) == folder:
+        try:
+            yield
+        finally:
+            if added:
+                sys.path.remove(root)
+        return
+    saved = {k: sys.modules.pop(k) for k in list(sys.modules) if k == PACKAGE or k.startswith(PACKAGE + ".")}
+    try:
+        importlib.invalidate_caches()
+        init = folder / "__init__.py"
+        if init.is_file():
+            spec = importlib.util.spec_from_file_location(PACKAGE, init, submodule_search_locations=[str(folder)])
+        else:  # a folder without __init__.py: a namespace package of that folder alone
+            spec = importlib.machinery.ModuleSpec(PACKAGE, None, is_package=True)
+            spec.submodule_search_locations = [str(folder)]
+        package = importlib.util.module_from_spec(spec)
+        sys.modules[PACKAGE] = package
+        if init.is_file():
+            spec.loader.exec_module(package)
+        yield
+    finally:
+        for k in [k for k in sys.modules if k == PACKAGE or k.startswith(PACKAGE + ".")]:
+            del sys.modules[k]
+        sys.modules.update(saved)
+        if added and root in sys.path:
+            sys.path.remove(root)
+
+
 def load_study(path: Path):
-    """The study script at ``path`` as a module with a callable ``main``."""
-    spec = importlib.util.spec_from_file_location(f"prbcas_study_{path.stem}", path)
-    if spec is None or spec.loader is None:
-        raise ValueError(f"cannot import the study script {path}")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    """The study script at ``path`` (``studies/NAME.py``) as the module ``studies.NAME``, with a callable
+    ``main``; called inside :func:`studies_package` of its folder."""
+    module = importlib.import_module(f"{PACKAGE}.{path.stem}")
     if not callable(getattr(module, "main", None)):
         raise ValueError(f"{path} has no main(quick=False, progress=True) function")
     return module
@@ -66,40 +118,47 @@ def load_study(path: Path):
 def run_studies(names, paths, quick: bool, progress: bool, say) -> list:
     """Run each study's ``main``; return the names of those that crashed or returned non-zero."""
     failed = []
-    for name, path in zip(names, paths):
-        missing = [m for m in STUDY_NEEDS.get(name, ()) if importlib.util.find_spec(m) is None]
-        if missing:
-            print(f"prbcas: skipping {name}: it needs {', '.join(missing)} (pip install 'prbcas[robotics]')",
-                  file=sys.stderr)
-            continue
-        say(f"prbcas: reproducing {name} ({path.name}{', quick' if quick else ''})")
-        module = load_study(path)
-        try:
-            result = module.main(quick=quick, progress=progress)
-        except Exception as exc:  # a study that crashes: show where, go on with the others
-            traceback.print_exc()
-            print(f"prbcas: study {name} ({path.name}) failed: {type(exc).__name__}: {exc}", file=sys.stderr)
-            failed.append(name)
-            continue
-        if isinstance(result, int) and not isinstance(result, bool) and result != 0:
-            print(f"prbcas: study {name} returned {result}", file=sys.stderr)
-            failed.append(name)
-            continue
-        where = output_dirs(path.parent, quick)
-        if where is not None:
-            say(f"prbcas: {name}: tables in {shown(where[0])}, figures in {shown(where[1])}")
+    if not paths:
+        return failed
+    with studies_package(Path(paths[0]).parent):
+        for name, path in zip(names, paths):
+            if not _run_one(name, Path(path), quick, progress, say):
+                failed.append(name)
     return failed
 
 
+def _run_one(name: str, path: Path, quick: bool, progress: bool, say) -> bool:
+    """Run one study (see :func:`run_studies`); False if it crashed or returned non-zero."""
+    missing = [m for m in STUDY_NEEDS.get(name, ()) if importlib.util.find_spec(m) is None]
+    if missing:
+        print(f"prbcas: skipping {name}: it needs {', '.join(missing)} (pip install 'prbcas[robotics]')",
+              file=sys.stderr)
+        return True
+    say(f"prbcas: reproducing {name} ({path.name}{', quick' if quick else ''})")
+    module = load_study(path)
+    try:
+        result = module.main(quick=quick, progress=progress)
+    except Exception as exc:  # a study that crashes: show where, go on with the others
+        traceback.print_exc()
+        print(f"prbcas: study {name} ({path.name}) failed: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return False
+    if isinstance(result, int) and not isinstance(result, bool) and result != 0:
+        print(f"prbcas: study {name} returned {result}", file=sys.stderr)
+        return False
+    where = output_dirs(path.parent, quick)
+    if where is not None:
+        say(f"prbcas: {name}: tables in {shown(where[0])}, figures in {shown(where[1])}")
+    return True
+
+
 def output_dirs(folder: Path, quick: bool):
-    """(tables, figures) folders the studies of ``folder`` write to: their ``_common.output_dirs``."""
-    path = folder / "_common.py"
-    spec = importlib.util.spec_from_file_location("prbcas_studies_common", path)
-    if not path.is_file() or spec is None or spec.loader is None:
+    """(tables, figures) folders the studies of ``folder`` write to: their ``_common.output_dirs``, or None
+    where the folder has none."""
+    if not (Path(folder) / "_common.py").is_file():
         return None
-    common = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(common)
-    return common.output_dirs(quick) if hasattr(common, "output_dirs") else None
+    with studies_package(folder):
+        common = importlib.import_module(f"{PACKAGE}._common")
+        return common.output_dirs(quick) if hasattr(common, "output_dirs") else None
 
 
 def shown(path: Path) -> str:

@@ -2,26 +2,21 @@
 
 Algorithm 2 with ``links="chord"`` (:func:`prbcas.fit_prb`) is not the paper's method: its numbers
 are written in tables of their own, *beside* the paper's and the arc-link reproduction, never in
-place of them. :func:`links_table` writes such a table; :func:`fig_e_x_links` draws e_x against DoF
-for arc links, chord links and the paper, with room for further series (e.g. Algorithm 1's).
+place of them. The models come from :func:`studies._common.fit_and_evaluate` with ``links="chord"``;
+:func:`links_table` writes such a table; :func:`fig_e_x_links` draws e_x against DoF for arc links,
+chord links and the paper, with room for further series (e.g. Algorithm 1's).
 """
 
 from __future__ import annotations
 
-import _common as C
 import numpy as np
 
 import prbcas
 from prbcas import plotting
+from studies import _common as C
+from studies import _tables as T
 
 QUANTITIES = ("k1", "k2", *prbcas.planar.metrics.ERROR_KEYS)
-
-
-def fit_and_evaluate(beam, sol, dofs, links: str):
-    """Fit every DoF with ``links`` from one continuum solution and evaluate Eq. (16)."""
-    models = dict(zip(dofs, prbcas.fit_prb(beam, dof=list(dofs), solution=sol, links=links)))
-    errors = {n: prbcas.evaluate(models[n], beam, solution=sol) for n in dofs}
-    return models, errors
 
 
 def _paper(table_k, table_e, key, n):
@@ -58,7 +53,7 @@ def links_table(res_dir, stem: str, label: str, table_k: dict, table_e: dict, ar
              "method: link i is the unloaded chord between the joints' arc positions, the joints still come "
              "from Eq. (10) on the deformed shape and the stiffness is refitted by Eq. (14) with the chord-link "
              "Jacobian. Same loads and continuum solutions for both columns." + (" " + note if note else ""))
-    return C.write_table(res_dir, stem, columns, rows, f"{label}: Algorithm 2 with arc links and with chord links",
+    return T.write_table(res_dir, stem, columns, rows, f"{label}: Algorithm 2 with arc links and with chord links",
                          notes)
 
 
@@ -88,7 +83,7 @@ def fig_e_x_links(dofs, paper, arc, chord, out_path, title: str, extra: dict | N
     ax.set_xticklabels([str(d) for d in dofs])
     ax.minorticks_off()
     ax.legend(fontsize=8.5)
-    plotting.save(fig, out_path)
+    C.save_figure(fig, out_path)
 
 
 def ratio_summary(arc_errors: dict, chord_errors: dict, key: str = "e_x") -> dict:

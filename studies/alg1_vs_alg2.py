@@ -21,7 +21,7 @@ n = 20 on a shared 2-core machine, and the whole study must run in minutes); oth
 "not run (cost)". Tables hold no timings and are byte-identical from run to run (IPOPT and MUMPS are
 deterministic); fit times go to ``alg1_vs_alg2_timings`` (machine-dependent).
 
-Run ``python studies/alg1_vs_alg2.py [--quick]``.
+Run ``python -m studies.alg1_vs_alg2 [--quick] [--out DIR]``.
 """
 
 from __future__ import annotations
@@ -32,17 +32,17 @@ import time
 from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-import matplotlib  # noqa: E402
+import matplotlib
 
 matplotlib.use("Agg")
-import _common as C  # noqa: E402
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-import prbcas  # noqa: E402
-from prbcas.planar.metrics import LeftOutLoadsWarning  # noqa: E402
+import prbcas
+from prbcas.planar.metrics import LeftOutLoadsWarning
+from studies import _common as C
+from studies import _tables as T
 
 NAME = "alg1_vs_alg2"
 DOFS = (3, 4, 5, 10, 20)
@@ -206,7 +206,7 @@ def verdict(rows, N):
             cells = [name, n]
             for key in ("e_x", "e_fx[ik]", "e_fx[tip]"):
                 b = _best(sel, key)
-                others = ", ".join(f"{_short(r)} {C.fmt(r[key], 3)}" + _left(r, key) for r in sel)
+                others = ", ".join(f"{_short(r)} {T.fmt(r[key], 3)}" + _left(r, key) for r in sel)
                 cells.append(f"**{_short(b)}** ({others})" if b else "—")
             its = ", ".join(f"{_short(r)} {r['iterations']}" for r in sel if not r["method"].startswith("Algorithm 2"))
             cells.append(f"**A2** (closed form; IPOPT iterations: {its})")
@@ -241,9 +241,7 @@ def figure(rows, fig_dir, N):
             ax.legend(fontsize=8, loc="best")
     fig.tight_layout()
     path = Path(fig_dir) / f"{NAME}_errors.png"
-    fig.savefig(path, dpi=110, metadata={"Software": None})
-    plt.close(fig)
-    return path
+    return C.save_figure(fig, path, dpi=110, metadata={"Software": None})
 
 
 def main(quick: bool = False, progress: bool = True):
@@ -258,20 +256,20 @@ def main(quick: bool = False, progress: bool = True):
              f"by the data); objective = IPOPT's final E_f* + E_x* + regularisation; kkt_error = IPOPT's last "
              f"scaled max(primal, dual) infeasibility. 'not run (cost)': N·n² > {ALG1_MAX_COST}. "
              f"left_out_*: loads left out of the means (forward equilibrium failed or unstable; tip inverse failed).")
-    C.write_table(res_dir, NAME, COLUMNS, table_rows, "Algorithm 1 vs Algorithm 2 under every protocol", notes)
+    T.write_table(res_dir, NAME, COLUMNS, table_rows, "Algorithm 1 vs Algorithm 2 under every protocol", notes)
     ucols = ("beam", "N", "n", "status", "converged", "iterations", "objective", "kkt_error", "k", *ERR_POS,
              *(f"{k}[{p}]" for p in PROTOCOLS for k in ERR_F))
-    C.write_table(res_dir, f"{NAME}_unregularised", ucols, [[r.get(c, "") for c in ucols] for r in unreg],
+    T.write_table(res_dir, f"{NAME}_unregularised", ucols, [[r.get(c, "") for c in ucols] for r in unreg],
                   "Algorithm 1 without regularisation (ρ = 0, the paper's problem), from the unloaded start",
                   "k in N·mm/rad. Compare with the ρ = 1e-8 rows of the main table.")
     N_v = 40 if quick else 341
-    C.write_table(res_dir, f"{NAME}_verdict", ("beam", "n", f"tip pose e_x (N = {N_v})", "force from shape e_fx",
+    T.write_table(res_dir, f"{NAME}_verdict", ("beam", "n", f"tip pose e_x (N = {N_v})", "force from shape e_fx",
                                               "force from tip e_fx", "cost"), verdict(rows, N_v),
                   f"Which method wins, N = {N_v} (winner in bold; A2 = Algorithm 2, A1 = Algorithm 1 from the "
                   "unloaded start, A1r = Algorithm 1 refined from Algorithm 2)",
                   "Errors in percent (Eq. 16, prbcas.evaluate). '[k left out]': loads whose tip pose the chain "
                   "cannot reach, left out of that mean.")
-    C.write_table(res_dir, f"{NAME}_timings", ("beam", "N", "n", "method", "fit_time_s"),
+    T.write_table(res_dir, f"{NAME}_timings", ("beam", "N", "n", "method", "fit_time_s"),
                   [list(t) for t in timings], "Fit wall times (machine-dependent; not part of the tables above)")
     figure(rows, fig_dir, N_v)
     if progress:
@@ -280,4 +278,4 @@ def main(quick: bool = False, progress: bool = True):
 
 
 if __name__ == "__main__":
-    main(quick="--quick" in sys.argv)
+    sys.exit(C.run(main))

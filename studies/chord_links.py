@@ -26,25 +26,21 @@ the chord-link models:
 Also shown: the miss of a last link *aimed at the tip tangent* in the no-load pose (the other
 correction the issue names): the last link from joint n along θ_t^0 instead of along its chord.
 
-Run ``python studies/chord_links.py [--quick]``.
+Run ``python -m studies.chord_links [--quick] [--out DIR]``.
 """
 
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-import _common as C  # noqa: E402
-import v_a_catheter  # noqa: E402
-import v_b_ctr  # noqa: E402
-
-import prbcas  # noqa: E402
-from prbcas.planar.fit.decoupled import eq14_stiffness  # noqa: E402
-from prbcas.planar.fit.joints import inverse_kinematics  # noqa: E402
+import prbcas
+from prbcas.planar.fit.decoupled import eq14_stiffness
+from prbcas.planar.fit.joints import inverse_kinematics
+from studies import _common as C
+from studies import _tables as T
+from studies import v_a_catheter, v_b_ctr
 
 NAME = "chord_links"
 DOFS = (3, 4, 10, 20)
@@ -126,9 +122,9 @@ def main(quick: bool = False, progress: bool = True) -> dict:
         C.say(progress, f"[chord links] {label}: {len(L)} loads, DoF {list(dofs)}")
         with C.timed(timing, label):
             sol = prbcas.solve_beams(beam, L, progress=progress)
-            fits = {links: dict(zip(dofs, prbcas.fit_prb(beam, dof=list(dofs), solution=sol, links=links)))
-                    for links in ("arc", "chord")}
-            errs = {links: {n: prbcas.evaluate(fits[links][n], beam, solution=sol) for n in dofs} for links in fits}
+            fits, errs = {}, {}
+            for links in ("arc", "chord"):
+                fits[links], errs[links] = C.fit_and_evaluate(beam, sol, dofs, links=links)
             corr = {n: tip_angle_corrections(fits["chord"][n], beam, sol) for n in dofs}
         for n in dofs:
             a, c = errs["arc"][n], errs["chord"][n]
@@ -148,7 +144,7 @@ def main(quick: bool = False, progress: bool = True) -> dict:
             "tip_angle_corrections": corr}
     cols = ["member", "dof", "k1 arc", "k1 chord", "k2 arc", "k2 chord",
             *(f"{k} {links}" for k in KEYS for links in ("arc", "chord")), "n_used arc", "n_used chord", "n_converged"]
-    C.write_table(res_dir, NAME, cols, rows, "Algorithm 2 with arc links (the paper's) and chord links (extension)",
+    T.write_table(res_dir, NAME, cols, rows, "Algorithm 2 with arc links (the paper's) and chord links (extension)",
                   "Stiffness in N·mm/rad (1 N·m/rad = 1000 N·mm/rad), each refitted by Eq. (14) with its own "
                   "links' Jacobian; errors in % (Eq. 16, prbcas.evaluate defaults); n_used = loads whose continuum "
                   "solve and chain equilibrium both succeeded. Loads: V-B's 6820 (CTR, V-C) and V-A's 3410 "
@@ -158,7 +154,7 @@ def main(quick: bool = False, progress: bool = True) -> dict:
              "e_theta consistent", "e_x consistent", "e_fx chord links", "e_fx consistent", "e_fy chord links",
              "e_fy consistent", "e_m chord links", "e_m consistent", "k_n consistent / k_n", "n failed consistent",
              "tangent-aimed last link: tip miss (% of S)"]
-    C.write_table(res_dir, f"{NAME}_tip_angle", tcols, tip_rows,
+    T.write_table(res_dir, f"{NAME}_tip_angle", tcols, tip_rows,
                   "Chord links: cheap corrections of the tip angle and what they cost in force error",
                   "Errors in %. Output only: θ̂ = Σφ + φ_{n+1} + c·Δφ_n reported, statics and force errors unchanged "
                   "(those of chord links). Consistent: the corrected angle is the tip moment's conjugate; k refitted "
@@ -166,10 +162,8 @@ def main(quick: bool = False, progress: bool = True) -> dict:
                   "link aimed along the no-load tip tangent instead of its chord misses the no-load tip by this much "
                   "(% of S), before any load is applied. See studies/chord_links.py.")
     summary["timing_s"] = timing
-    C.write_json(res_dir / f"{NAME}.json", summary)
-    C.say(progress, f"[chord links] done in {sum(timing.values()):.1f} s")
-    return summary
+    return C.finish(res_dir, NAME, summary, progress, f"[chord links] done in {sum(timing.values()):.1f} s")
 
 
 if __name__ == "__main__":
-    main(quick="--quick" in sys.argv[1:])
+    sys.exit(C.run(main))

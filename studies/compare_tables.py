@@ -1,6 +1,6 @@
 """Compare every study table (studies/results/**/*.csv) in the working tree with a git revision.
 
-    python studies/compare_tables.py [REV]        # default REV: HEAD
+    python -m studies.compare_tables [REV]        # default REV: HEAD
 
 For each CSV that exists in both, prints the largest difference over its numeric cells, measured
 relative to the largest magnitude in the cell's column (so that a round-off-level cell, such as the
@@ -15,7 +15,8 @@ import io
 import math
 import subprocess
 import sys
-from pathlib import Path
+
+from studies import _common as C
 
 
 def _number(text: str) -> float | None:
@@ -48,9 +49,11 @@ def compare(old: str, new: str) -> tuple[float, int, str | None]:
     return worst, text, None
 
 
-def main(argv: list[str]) -> int:
-    rev = argv[0] if argv else "HEAD"
-    root = Path(__file__).resolve().parent.parent
+def main(argv: list[str] | None = None) -> int:
+    ap = C.parser(__doc__, __spec__, outputs=False)
+    ap.add_argument("rev", nargs="?", default="HEAD", help="the git revision to compare with (default HEAD)")
+    rev = ap.parse_args(argv).rev
+    root = C.REPO
     files = subprocess.run(["git", "-C", str(root), "ls-files", "studies/results"], capture_output=True,
                            text=True, check=True).stdout.split()
     overall = (0.0, "")
@@ -70,4 +73,4 @@ def main(argv: list[str]) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))
+    sys.exit(main())

@@ -21,23 +21,18 @@ Outputs: ``force_from_shape`` (main table), ``force_from_shape_observability`` (
 issue 19, side by side), figures ``force_from_shape_error_vs_noise``, ``force_from_shape_error_vs_time``
 and ``force_from_shape_observability``.
 
-Run ``python studies/force_from_shape.py [--quick]``.
+Run ``python -m studies.force_from_shape [--quick] [--out DIR]``.
 """
 
 from __future__ import annotations
 
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-import _common as C  # noqa: E402
-
-import prbcas  # noqa: E402
-from prbcas.estimation import (  # noqa: E402
+import prbcas
+from prbcas.estimation import (
     PRBEstimator,
     SensorLayout,
     estimate_wrench_from_shape,
@@ -45,6 +40,8 @@ from prbcas.estimation import (  # noqa: E402
     observability,
     plot_std_against_count,
 )
+from studies import _common as C
+from studies import _tables as T
 
 NAME = "force_from_shape"
 
@@ -151,9 +148,9 @@ def main(quick: bool = False, progress: bool = True) -> dict:
                      "curvatures": "curvatures", "tip": "tip pose"}[kind]
             row = [member, method, label, count, sigma, *err, *sd, *bias, int(good.sum()), trials, t * 1e3]
             rows.append(row)
-            md_rows.append([member, method, label, count, C.fmt(sigma, 2),
-                            " / ".join(C.fmt(v, 3) for v in err), " / ".join(C.fmt(v, 3) for v in sd),
-                            " / ".join(C.fmt(v, 2) for v in bias), f"{int(good.sum())}/{trials}", C.fmt(t * 1e3, 3)])
+            md_rows.append([member, method, label, count, T.fmt(sigma, 2),
+                            " / ".join(T.fmt(v, 3) for v in err), " / ".join(T.fmt(v, 3) for v in sd),
+                            " / ".join(T.fmt(v, 2) for v in bias), f"{int(good.sum())}/{trials}", T.fmt(t * 1e3, 3)])
             plot_data.setdefault(member, []).append((method, label, count, sigma, err, sd, t))
         # the Cramér-Rao table of the issue, at zero load and at the study's load
         for kind in ("points", "curvatures"):
@@ -163,13 +160,14 @@ def main(quick: bool = False, progress: bool = True) -> dict:
                 issue = ISSUE_TABLE[(member, kind)]
                 obs_rows.append([member, kind, SIGMA[kind], load_name, *load, *pct, *issue])
                 obs_md.append([member, f"{kind}, σ = {SIGMA[kind]:g}", load_name,
-                               " / ".join(C.fmt(v, 3) for v in pct), " / ".join(C.fmt(v, 3) for v in issue)])
-        plot_std_against_count(beam, w, [SensorLayout("points", 0.02), SensorLayout("points", 0.02, s_known=False),
-                                         SensorLayout("curvatures", 1e-4)],
-                               counts=(3, 5, 10, 25, 50) if quick else (3, 5, 10, 25, 50, 100), load_range=rng_scale,
-                               path=fig_dir / f"{NAME}_observability_{member.split()[0].lower()}.png",
-                               title=f"{member}: Cramér-Rao std against the number of sensors (evenly spread), "
-                                     f"w = ({', '.join(f'{float(v):g}' for v in w)}) (N, N, N·mm)")
+                               " / ".join(T.fmt(v, 3) for v in pct), " / ".join(T.fmt(v, 3) for v in issue)])
+        layouts = [SensorLayout("points", 0.02), SensorLayout("points", 0.02, s_known=False),
+                   SensorLayout("curvatures", 1e-4)]
+        fig = plot_std_against_count(beam, w, layouts, counts=(3, 5, 10, 25, 50) if quick else (3, 5, 10, 25, 50, 100),
+                                     load_range=rng_scale,
+                                     title=f"{member}: Cramér-Rao std against the number of sensors (evenly spread), "
+                                           f"w = ({', '.join(f'{float(v):g}' for v in w)}) (N, N, N·mm)")
+        C.save_figure(fig, fig_dir / f"{NAME}_observability_{member.split()[0].lower()}.png", dpi=120)
     cols = ["member", "method", "sensors", "count", "sigma",
             "rms_err_fx_pct", "rms_err_fy_pct", "rms_err_m_pct", "std_fx_pct", "std_fy_pct", "std_m_pct",
             "bias_fx_pct", "bias_fy_pct", "bias_m_pct", "successes", "trials", "ms_per_estimate"]
@@ -181,9 +179,9 @@ def main(quick: bool = False, progress: bool = True) -> dict:
              "noise (the PRB's model error). Failed estimates ('ok' below trials) are left out of the RMS and "
              "counted. Tip σ_θ = σ/(1 mm) rad. Times: median wall time per estimate in Python on a shared "
              "2-core machine (the exported C PRB estimator: studies/benchmarks/force_estimation.py).")
-    C.write_table(res_dir, NAME, cols, rows, "Force from shape: estimation error, bound and time per estimate",
+    T.write_table(res_dir, NAME, cols, rows, "Force from shape: estimation error, bound and time per estimate",
                   notes, md_columns=md_cols, md_rows=md_rows)
-    C.write_table(res_dir, f"{NAME}_observability",
+    T.write_table(res_dir, f"{NAME}_observability",
                   ["member", "kind", "sigma", "load", "fx", "fy", "m", "std_fx_pct", "std_fy_pct", "std_m_pct",
                    "issue_fx_pct", "issue_fy_pct", "issue_m_pct"], obs_rows,
                   "Cramér-Rao std (% of the load range), 25 sensors evenly spread at s_i = i·S/25, s known",
@@ -237,8 +235,7 @@ def _figures(plot_data, fig_dir):
         handles, labels = axes[r, 0].get_legend_handles_labels()
         uniq = dict(zip(labels, handles))
         axes[r, 0].legend(uniq.values(), uniq.keys(), fontsize=6.5)
-    fig.savefig(fig_dir / f"{NAME}_error_vs_noise.png", dpi=120)
-    plt.close(fig)
+    C.save_figure(fig, fig_dir / f"{NAME}_error_vs_noise.png", dpi=120)
 
     fig, axes = plt.subplots(1, 2, figsize=(13, 5), constrained_layout=True)
     for ax, (member, data) in zip(axes, plot_data.items()):
@@ -259,9 +256,8 @@ def _figures(plot_data, fig_dir):
         ax.set_title(f"{member}: σ = 0.02 mm (points, tip) / 1e-4 1/mm (curvatures)")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7)
-    fig.savefig(fig_dir / f"{NAME}_error_vs_time.png", dpi=120)
-    plt.close(fig)
+    C.save_figure(fig, fig_dir / f"{NAME}_error_vs_time.png", dpi=120)
 
 
 if __name__ == "__main__":
-    sys.exit(0 if main(quick="--quick" in sys.argv, progress=True) else 1)
+    sys.exit(C.run(main))

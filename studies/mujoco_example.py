@@ -20,24 +20,21 @@ tests/test_robotics.py at scale): ``studies/results/mujoco_ctr_agreement.{csv,md
 
 Writes ``studies/results/mujoco_ctr.{csv,md}``, the exported model ``studies/results/mujoco_ctr_prb_n{N}.xml``
 (open it with ``python -m mujoco.viewer --mjcf=...``) and ``figures/mujoco_ctr.png``.
-Run ``python studies/mujoco_example.py [--quick]`` (needs the ``robotics`` extra).
+Run ``python -m studies.mujoco_example [--quick] [--out DIR]`` (needs the ``robotics`` extra).
 """
 
 from __future__ import annotations
 
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-import _common as C  # noqa: E402
-import paper_values as P  # noqa: E402
-
-import prbcas  # noqa: E402
-from prbcas import plotting  # noqa: E402
+import prbcas
+from prbcas import plotting
+from studies import _common as C
+from studies import _tables as T
+from studies import paper_values as P
 
 NAME = "mujoco_ctr"
 #: Relaxation time of the joint damping, d_i = k_i·TAU_D (s), and the MuJoCo time step (s).
@@ -160,7 +157,7 @@ def figure(beam, cases, dofs, out_path):
     fig.legend(handles, labels, loc="outside lower center", ncol=3, fontsize=8.5)
     fig.suptitle("CTR inner tube under a tip force: continuum, prbcas PRB equilibrium and the exported\n"
                  "MJCF settled in MuJoCo (damped dynamics from the unloaded shape)", fontsize=10)
-    plotting.save(fig, out_path)
+    C.save_figure(fig, out_path)
 
 
 def main(quick: bool = False, progress: bool = True) -> dict:
@@ -215,7 +212,7 @@ def main(quick: bool = False, progress: bool = True) -> dict:
     md_rows = [[r[0], r[1], f"{r[9]:.4f}, {r[10]:.4f}", r[14], r[15], r[17], r[18],
                 f"{r[19]:.3f}" if r[13] else f"not settled ({r[19]:.1f})"] for r in rows]
     versions = f"mujoco {mujoco.__version__}, prbcas {prbcas.__version__}, casadi {__import__('casadi').__version__}"
-    C.write_table(res_dir, NAME, columns, rows,
+    T.write_table(res_dir, NAME, columns, rows,
                   "CTR inner tube: the exported MJCF in MuJoCo vs prbcas's PRB equilibrium and the continuum model",
                   f"Models fitted by Algorithm 2 on {len(loads)} loads ({'quick ' if quick else ''}polar grid up to "
                   f"7.5 mN, 200 mN·mm); loads of Fig. 3 (ψ = {P.FIG3_ANGLE_DEG:g}°). MuJoCo: massless chain "
@@ -229,7 +226,7 @@ def main(quick: bool = False, progress: bool = True) -> dict:
         agree = {n: agreement(mujoco, pin, models[n], loads, 100 if quick else 1000) for n in dofs}
     keys = ["tip_phi0_mm", "tip_phi0_rad", "n_loads", "n_equilibrium_failed", "balance_max_rel", "n_random",
             "jacobian_max_abs", "fk_max_mm", "fk_max_rad"]
-    C.write_table(res_dir, f"{NAME}_agreement",
+    T.write_table(res_dir, f"{NAME}_agreement",
                   ["dof", "MuJoCo tip at phi0 (mm)", "MuJoCo tip angle at phi0 (rad)", "loads",
                    "prbcas equilibrium failed", "max rel. |spring + J^T w| (MuJoCo)", "random configurations",
                    "max |J_Pinocchio - J_prbcas| (mm, rad)", "max FK position (mm)", "max FK angle (rad)"],
@@ -247,10 +244,9 @@ def main(quick: bool = False, progress: bool = True) -> dict:
                "max_mujoco_minus_prb_mm": max(r[14] for r in rows),
                "max_mujoco_minus_prb_rad": max(r[15] for r in rows),
                "all_settled": all(r[13] for r in rows), "all_prb_ok": all(r[12] for r in rows)}
-    C.write_json(res_dir / f"{NAME}.json", summary)
-    C.say(progress, f"[mujoco] done in {sum(timing.values()):.1f} s")
+    C.finish(res_dir, NAME, summary, progress, f"[mujoco] done in {sum(timing.values()):.1f} s")
     return 0 if summary["all_settled"] and summary["all_prb_ok"] else 1
 
 
 if __name__ == "__main__":
-    sys.exit(main(quick="--quick" in sys.argv[1:]))
+    sys.exit(C.run(main))

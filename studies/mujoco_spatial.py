@@ -20,28 +20,25 @@ MuJoCo's tip site and site Jacobian (times the right Jacobians J_r(φ_i)), MuJoC
 prbcas's equilibria, and Pinocchio's tip frame and frame Jacobian of the URDF (times dq/dφ).
 Writes ``studies/results/mujoco_spatial.{csv,md,json}``, ``studies/results/mujoco_spatial_agreement.{csv,md}``
 ``studies/results/mujoco_spatial_hinge_native.{csv,md}`` (the first-order-only native springs of the
-hinge-triplet layout) and ``figures/mujoco_spatial.png``. Run ``python studies/mujoco_spatial.py [--quick]`` (needs the
-``robotics`` extra).
+hinge-triplet layout) and ``figures/mujoco_spatial.png``. Run
+``python -m studies.mujoco_spatial [--quick] [--out DIR]`` (needs the ``robotics`` extra).
 """
 
 from __future__ import annotations
 
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-import _common as C  # noqa: E402
-
-import prbcas  # noqa: E402
-from prbcas import plotting  # noqa: E402
-from prbcas.spatial import Rod, SpatialLoadSet, fit_prb, solve_rod, solve_rods  # noqa: E402
-from prbcas.spatial.mjcf import SpatialSprings, phi_of, qpos_of  # noqa: E402
-from prbcas.spatial.robot_layout import matrix_quaternion, right_jacobian, rotation_vector  # noqa: E402
-from prbcas.spatial.urdf import phi_rate_map, urdf_configuration  # noqa: E402
+import prbcas
+from prbcas import plotting
+from prbcas.spatial import Rod, SpatialLoadSet, fit_prb, solve_rod, solve_rods
+from prbcas.spatial.mjcf import SpatialSprings, phi_of, qpos_of
+from prbcas.spatial.robot_layout import matrix_quaternion, right_jacobian, rotation_vector
+from prbcas.spatial.urdf import phi_rate_map, urdf_configuration
+from studies import _common as C
+from studies import _tables as T
 
 NAME = "mujoco_spatial"
 #: Relaxation time of the ball damping, d_i = τ_d·max_j k_ij (s), and the MuJoCo time step (s).
@@ -208,7 +205,7 @@ def figure(rod, cases, dofs, out_path):
     fig.legend(handles, labels, loc="outside lower center", ncol=3, fontsize=8)
     fig.suptitle("CTR inner tube, spatial loads: continuum rod, prbcas spatial PRB equilibrium and the\n"
                  "exported MJCF (ball joints) settled in MuJoCo", fontsize=10)
-    plotting.save(fig, out_path)
+    C.save_figure(fig, out_path)
 
 
 def main(quick: bool = False, progress: bool = True) -> int:
@@ -261,7 +258,7 @@ def main(quick: bool = False, progress: bool = True) -> int:
                   "MuJoCo − continuum (mm)", "MuJoCo − continuum (rad)", "settled after (s)"]
     md_rows = [[r[0], r[1], f"{r[8]:.4f}, {r[9]:.4f}, {r[10]:.4f}", r[13], r[14], r[16], r[17],
                 f"{r[18]:.3f}" if r[12] else f"not settled ({r[18]:.1f})"] for r in rows]
-    C.write_table(res_dir, NAME, columns, rows,
+    T.write_table(res_dir, NAME, columns, rows,
                   "CTR inner tube, spatial PRB: the exported MJCF in MuJoCo vs prbcas's equilibrium and the "
                   "continuum rod",
                   f"Models fitted by the 3D Algorithm 2 on {len(loads)} loads ({'quick ' if quick else ''}spherical "
@@ -276,7 +273,7 @@ def main(quick: bool = False, progress: bool = True) -> int:
         agree = {n: agreement(mujoco, pin, models[n], loads, n_random) for n in dofs}
     keys = ["mj_fk_mm", "mj_fk_rad", "mj_jac_rel", "n_loads", "n_equilibrium_failed", "balance_rel", "n_random",
             "pin_fk_mm", "pin_fk_rad", "pin_jac_rel", "pin_skipped"]
-    C.write_table(res_dir, f"{NAME}_agreement",
+    T.write_table(res_dir, f"{NAME}_agreement",
                   ["dof", "MuJoCo FK (mm)", "MuJoCo FK (rad)", "MuJoCo Jacobian (rel.)", "loads",
                    "prbcas equilibrium failed/unstable", "MuJoCo force balance (rel.)", "random configurations",
                    "Pinocchio FK (mm)", "Pinocchio FK (rad)", "Pinocchio Jacobian (rel.)",
@@ -296,7 +293,7 @@ def main(quick: bool = False, progress: bool = True) -> int:
         hinge_rows = [["straight 3-joint (φ0 = 0)", *r] for r in native_hinge_error(mujoco, straight, w_straight)]
         hinge_rows += [[f"CTR {n} DoF (precurved)", *r]
                        for n in dofs for r in native_hinge_error(mujoco, models[n], SHOWN[next(iter(SHOWN))])]
-    C.write_table(res_dir, f"{NAME}_hinge_native",
+    T.write_table(res_dir, f"{NAME}_hinge_native",
                   ["model", "load scale eps", "|tip_hinge - tip_PRB| (mm)", "|tip deflection| (mm)",
                    "error / deflection", "root residual (rel.)"], hinge_rows,
                   "Hinge triplets with MuJoCo's native per-axis springs only (no SpatialSprings) vs the PRB",
@@ -311,10 +308,9 @@ def main(quick: bool = False, progress: bool = True) -> int:
                "agreement": agree, "max_mujoco_minus_prb_mm": max(r[13] for r in rows),
                "max_mujoco_minus_prb_rad": max(r[14] for r in rows),
                "all_settled": all(r[12] for r in rows), "all_prb_ok": all(r[11] for r in rows)}
-    C.write_json(res_dir / f"{NAME}.json", summary)
-    C.say(progress, f"[mujoco-spatial] done in {sum(timing.values()):.1f} s")
+    C.finish(res_dir, NAME, summary, progress, f"[mujoco-spatial] done in {sum(timing.values()):.1f} s")
     return 0 if summary["all_settled"] and summary["all_prb_ok"] else 1
 
 
 if __name__ == "__main__":
-    sys.exit(main(quick="--quick" in sys.argv[1:]))
+    sys.exit(C.run(main))

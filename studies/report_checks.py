@@ -19,7 +19,7 @@
   other studies wrote to the same results folder (``prbcas reproduce all`` runs this study last;
   a table that is missing is listed as such).
 
-Run ``python studies/report_checks.py [--quick]``.
+Run ``python -m studies.report_checks [--quick] [--out DIR]``.
 """
 
 from __future__ import annotations
@@ -29,15 +29,12 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-import _common as C  # noqa: E402
-import paper_values as P  # noqa: E402
-import v_a_catheter  # noqa: E402
-import v_b_ctr  # noqa: E402
-
-import prbcas  # noqa: E402
-from prbcas.planar.fit.joints import inverse_kinematics, model_joint_arc_lengths  # noqa: E402
+import prbcas
+from prbcas.planar.fit.joints import inverse_kinematics, model_joint_arc_lengths
+from studies import _common as C
+from studies import _tables as T
+from studies import paper_values as P
+from studies import v_a_catheter, v_b_ctr
 
 NAME = "report_checks"
 IK_DOFS = (3, 4, 10, 20)
@@ -134,7 +131,7 @@ def main(quick: bool = False, progress: bool = True) -> dict:
     rows = [[n, where, *(ik[n][where][k] for k in ("e_x", "e_y", "e_theta")),
              ik[n]["n_loads"], ik[n]["n_failed_continuum"], ik[n]["n_failed_equilibrium"]]
             for n in dofs for where in ("ik", "equilibrium")]
-    C.write_table(res_dir, "report_checks_ik_pose",
+    T.write_table(res_dir, "report_checks_ik_pose",
                   ["dof", "chain pose", "e_x (%)", "e_y (%)", "e_theta (%)", "n_loads", "n_left_out_continuum",
                    "n_left_out_equilibrium"], rows,
                   "V-B: Eq. (16) position errors, chain at the continuum-IK configuration or at its equilibrium",
@@ -145,7 +142,7 @@ def main(quick: bool = False, progress: bool = True) -> dict:
 
     with C.timed(timing, "fig3_ik"):
         miss = fig3_ik_miss(ctr, models, fig3_dofs)
-    C.write_table(res_dir, "report_checks_fig3_ik", ["f (mN)", "dof", "tip miss at the IK configuration (mm)"], miss,
+    T.write_table(res_dir, "report_checks_fig3_ik", ["f (mN)", "dof", "tip miss at the IK configuration (mm)"], miss,
                   f"Fig. 3 loads (ψ = {P.FIG3_ANGLE_DEG:g}°): tip miss of the chain at the continuum-IK configuration",
                   "The chain at its own equilibrium under the same loads is what Fig. 3 draws "
                   "(v_b_ctr.json, fig3_tip_errors_mm).")
@@ -158,7 +155,7 @@ def main(quick: bool = False, progress: bool = True) -> dict:
         sol_long = prbcas.solve_beams(long, v_a_catheter.loads(quick), progress=progress)
         k_long = {n: m.stiffness[:2] / 1000 for n, m in
                   zip(cath_dofs, prbcas.fit_prb(long, dof=list(cath_dofs), solution=sol_long))}
-    C.write_table(res_dir, "report_checks_catheter_length", ["dof", "k1 (mN·m/rad)", "k2 (mN·m/rad)"],
+    T.write_table(res_dir, "report_checks_catheter_length", ["dof", "k1 (mN·m/rad)", "k2 (mN·m/rad)"],
                   [[n, 1000 * k[0], 1000 * k[1]] for n, k in k_long.items()],
                   "V-A: stiffness of a 60 mm catheter with the stated EI (V-A loads)",
                   f"Beam(60, {long.EI(0.0):.5g}); continuum failures: {sol_long.n_failed} of {len(sol_long)}.")
@@ -172,7 +169,7 @@ def main(quick: bool = False, progress: bool = True) -> dict:
         good = sol_vc.converged()
         phi = inverse_kinematics(good.shape(model_joint_arc_lengths(m3, vc.length))[:, :, :2])
         largest = float(np.abs(np.cumsum(phi, axis=1)).max())
-    C.write_table(res_dir, "report_checks_vc_chords", ["quantity", "value"],
+    T.write_table(res_dir, "report_checks_vc_chords", ["quantity", "value"],
                   [["largest |chord angle| of the 3-DoF fit (rad)", largest], ["π/2 (rad)", np.pi / 2],
                    ["loads", len(good)], ["k1, k2, k3 (N·m/rad)", ", ".join(f"{k / 1000:.4g}" for k in m3.stiffness)]],
                   "V-C: absolute chord angles of the 3-DoF fit (Eq. 10) over its loads",
@@ -180,15 +177,13 @@ def main(quick: bool = False, progress: bool = True) -> dict:
     summary["vc_largest_chord_angle_rad"] = largest
 
     ratios = ratio_rows(res_dir)
-    C.write_table(res_dir, "report_checks_ratios", ["ratio", "paper", "prbcas", "note"], ratios,
+    T.write_table(res_dir, "report_checks_ratios", ["ratio", "paper", "prbcas", "note"], ratios,
                   "Ratios of table cells quoted by REPORT.md",
                   "Read from the comparison tables of the same results folder (written by the other studies).")
     summary["ratios"] = {r[0]: r[1:3] for r in ratios}
     summary["timing_s"] = timing
-    C.write_json(res_dir / f"{NAME}.json", summary)
-    C.say(progress, f"[report checks] done in {sum(timing.values()):.1f} s")
-    return summary
+    return C.finish(res_dir, NAME, summary, progress, f"[report checks] done in {sum(timing.values()):.1f} s")
 
 
 if __name__ == "__main__":
-    main(quick="--quick" in sys.argv[1:])
+    sys.exit(C.run(main))

@@ -13,22 +13,19 @@ Writes ``spatial_ctr_stiffness`` (k per joint and axis), ``spatial_ctr_errors`` 
 ``spatial_ctr.json`` and the figures ``spatial_ctr_shapes.png`` (3D shapes, continuum vs PRB) and
 ``spatial_ctr_errors.png``.
 
-Run ``python studies/spatial_ctr.py [--quick]``.
+Run ``python -m studies.spatial_ctr [--quick] [--out DIR]``.
 """
 
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-import _common as C  # noqa: E402
-
-from prbcas import plotting  # noqa: E402
-from prbcas.spatial import Rod, SpatialLoadSet, evaluate, fit_prb, solve_rod, solve_rods  # noqa: E402
+from prbcas import plotting
+from prbcas.spatial import Rod, SpatialLoadSet, evaluate, fit_prb, solve_rod, solve_rods
+from studies import _common as C
+from studies import _tables as T
 
 NAME = "spatial_ctr"
 DOFS = (3, 4, 10, 20)
@@ -92,7 +89,7 @@ def fig_shapes(rod, models, out_path):
     ax.legend(fontsize=5, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2)
     plotting.label(ax2, "arc length s", "mm", "displacement from unloaded", "mm")
     ax2.legend(fontsize=6)
-    plotting.save(fig, out_path)
+    C.save_figure(fig, out_path)
     return tip_err
 
 
@@ -117,7 +114,7 @@ def fig_errors(errors, models, rod, out_path):
         b.plot(idx, m.stiffness[:, j] * m.lengths / EI, marker="o", ms=3, color=plotting.series_color(j), label=name)
     plotting.label(b, "joint i", None, r"$k_i\,l_i\,/\,EI$", None, title=f"joint stiffness, n = {n}")
     b.legend(fontsize=6)
-    plotting.save(fig, out_path)
+    C.save_figure(fig, out_path)
 
 
 def main(quick: bool = False, progress: bool = True) -> dict:
@@ -138,13 +135,13 @@ def main(quick: bool = False, progress: bool = True) -> dict:
             f"<= 0.2 N·mm about ±x, ±y, ±z); continuum failures: {sol.n_failed} "
             f"(solvers used: {sorted(set(sol.solver))}).")
     rows = [[n, i + 1, *models[n].stiffness[i]] for n in dofs for i in range(n)]
-    C.write_table(res_dir, f"{NAME}_stiffness", ["n", "joint", "k_bend_d1 (N·mm/rad)", "k_bend_d2 (N·mm/rad)",
+    T.write_table(res_dir, f"{NAME}_stiffness", ["n", "joint", "k_bend_d1 (N·mm/rad)", "k_bend_d2 (N·mm/rad)",
                                                   "k_twist (N·mm/rad)"], rows,
                   "Spatial CTR inner tube: joint stiffness per axis (Algorithm 2 in 3D, Eq. 14 per axis)", note)
     keys = ["e_x", "e_y", "e_z", "e_dir", "e_dir_deg", "e_rot_deg", "e_f", "e_m"]
     rows = [[n, *[errors[n][k] for k in keys], errors[n]["n_used"], errors[n]["n_failed_equilibrium"],
              errors[n]["n_unstable"]] for n in dofs]
-    C.write_table(res_dir, f"{NAME}_errors", ["n", "e_x (%)", "e_y (%)", "e_z (%)", "e_dir (%)", "e_dir (deg)",
+    T.write_table(res_dir, f"{NAME}_errors", ["n", "e_x (%)", "e_y (%)", "e_z (%)", "e_dir (%)", "e_dir (deg)",
                                               "e_rot (deg)", "e_f (%)", "e_m (%)", "loads used",
                                               "equilibrium failures", "unstable"], rows,
                   "Spatial CTR inner tube: errors of the spatial PRB models against the Kirchhoff rod",
@@ -158,10 +155,8 @@ def main(quick: bool = False, progress: bool = True) -> dict:
                "errors": {n: {k: errors[n][k] for k in keys + ["n_used", "n_failed_equilibrium", "n_unstable"]}
                           for n in dofs},
                "figure_tip_errors_mm": tip_err, "timing_s": timing}
-    C.write_json(res_dir / f"{NAME}.json", summary)
-    C.say(progress, f"[spatial] done in {sum(timing.values()):.1f} s")
-    return summary
+    return C.finish(res_dir, NAME, summary, progress, f"[spatial] done in {sum(timing.values()):.1f} s")
 
 
 if __name__ == "__main__":
-    main(quick="--quick" in sys.argv[1:])
+    sys.exit(C.run(main))

@@ -24,24 +24,21 @@ Also written (see REPORT.md):
   (5, 5, 5)·S/15, as in the paper ("the first case, i.e. identical segment lengths"); the others
   follow in lexicographic order of (l1, l2).
 
-Run ``python studies/v_a_catheter.py [--quick]``.
+Run ``python -m studies.v_a_catheter [--quick] [--out DIR]``.
 """
 
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-import _common as C  # noqa: E402
-import _links  # noqa: E402
-import paper_values as P  # noqa: E402
-
-import prbcas  # noqa: E402
-from prbcas import plotting  # noqa: E402
+import prbcas
+from prbcas import plotting
+from studies import _common as C
+from studies import _links
+from studies import _tables as T
+from studies import paper_values as P
 
 NAME = "v_a_catheter"
 STEPS = 15  # segment lengths in multiples of S/15
@@ -74,8 +71,8 @@ def length_combinations(S: float, quick: bool = False) -> np.ndarray:
 
 
 def implied_EI(k_cells, EI: float) -> dict:
-    """EI interval implied by Table I's non-base joints (k2..k_n): :func:`_common.implied_scale` × EI."""
-    sc = C.implied_scale(k_cells, skip_rows=("k1",))
+    """EI interval implied by Table I's non-base joints (k2..k_n): :func:`studies._tables.implied_scale` × EI."""
+    sc = T.implied_scale(k_cells, skip_rows=("k1",))
     per_dof = {c["dof"]: EI * c["paper"] / c["prbcas"] for c in k_cells if c["row"] == "k2"}
     return {"interval": (EI * sc["interval"][0], EI * sc["interval"][1]), "consistent": sc["consistent"],
             "per_dof_from_k2": per_dof, "estimate": EI * sc["estimate"]}
@@ -124,7 +121,7 @@ def figures_4_to_7(arr, fig_dir, S):
     _length_bars(ax, idx, arr, S, dict(ncol=1, loc="upper left", bbox_to_anchor=(1.005, 1.0), fontsize=8))
     plotting.label(ax, "combination index (1 = equal lengths)", None, "segment length", "mm",
                    title=f"Fig. 4: 3-DoF segment-length combinations, l1 + l2 + l3 = S = {S:g} mm")
-    plotting.save(fig, fig_dir / "fig4_catheter_length_combinations.png")
+    C.save_figure(fig, fig_dir / "fig4_catheter_length_combinations.png")
 
     specs = [
         ("fig5_catheter_combination_stiffness.png", (4, 5, 6), ("k1", "k2", "k3"), "joint stiffness", "N·m/rad",
@@ -148,7 +145,7 @@ def figures_4_to_7(arr, fig_dir, S):
                                             title="lengths", title_fontsize=7))
         plotting.label(key, "combination index (1 = equal lengths)", None, "l1, l2, l3", "mm")
         key.set_yticks([0, S / 2, S])
-        plotting.save(fig, fig_dir / fname)
+        C.save_figure(fig, fig_dir / fname)
 
 
 def main(quick: bool = False, progress: bool = True) -> dict:
@@ -162,17 +159,17 @@ def main(quick: bool = False, progress: bool = True) -> dict:
     C.say(progress, f"[V-A] {beam!r}: {len(L)} loads, DoF {dofs}")
     with C.timed(timing, "tables"):
         sol, models, errors = C.solve_fit_evaluate(beam, L, dofs, progress, "polar")
-    k_cells = C.stiffness_cells(P.TABLE_I, models)
-    e_cells = C.error_cells(P.TABLE_II, errors)
+    k_cells = T.stiffness_cells(P.TABLE_I, models)
+    e_cells = T.error_cells(P.TABLE_II, errors)
     note = (f"Loads: {len(L)} ({'quick ' if quick else ''}polar grid f ∈ [0, 4] mN × ψ ∈ [0, 2π] × "
             f"m ∈ [-250, 250] mN·mm); EI = {EI:.4g} N·mm² as stated; continuum failures: {sol.n_failed}.")
-    C.write_comparison(res_dir, "table_I", P.TABLE_I, k_cells, "stiffness", note)
-    C.write_comparison(res_dir, "table_II", P.TABLE_II, e_cells, "error",
+    T.write_comparison(res_dir, "table_I", P.TABLE_I, k_cells, "stiffness", note)
+    T.write_comparison(res_dir, "table_II", P.TABLE_II, e_cells, "error",
                        note + " e_θ with θ_ref = max_q |θ_t^q| (straight member, see v_a_theta_readings).")
 
     # extension: chord links from the same continuum solutions (straight member: identical to arc links)
     with C.timed(timing, "chord_links"):
-        chord_models, chord_errors = _links.fit_and_evaluate(beam, sol, dofs, "chord")
+        chord_models, chord_errors = C.fit_and_evaluate(beam, sol, dofs, links="chord")
     _links.links_table(res_dir, "v_a_chord_links", "V-A catheter", P.TABLE_I, P.TABLE_II, (models, errors),
                        (chord_models, chord_errors), dofs,
                        note + " The catheter is straight: its chords are its arcs, so both columns agree to round-off.")
@@ -182,14 +179,14 @@ def main(quick: bool = False, progress: bool = True) -> dict:
     with C.timed(timing, "implied_EI"):
         beam_imp = prbcas.Beam(beam.length, imp["estimate"], 0.0, name="catheter with Table I's implied EI")
         sol_imp, models_imp, errors_imp = C.solve_fit_evaluate(beam_imp, L, dofs, progress, "implied EI")
-    k_imp = C.stiffness_cells(P.TABLE_I, models_imp)
-    e_imp = C.error_cells(P.TABLE_II, errors_imp)
+    k_imp = T.stiffness_cells(P.TABLE_I, models_imp)
+    e_imp = T.error_cells(P.TABLE_II, errors_imp)
     note_imp = (f"Not the paper's stated parameters: EI = {imp['estimate']:.4g} N·mm², the value Table I implies "
                 f"(interval {imp['interval'][0]:.4g}-{imp['interval'][1]:.4g} N·mm² from the k2..kn cells; "
                 f"stated EI = {EI:.4g} N·mm²). Same loads.")
-    C.write_comparison(res_dir, "table_I_implied_EI", P.TABLE_I, k_imp, "stiffness", note_imp)
-    C.write_comparison(res_dir, "table_II_implied_EI", P.TABLE_II, e_imp, "error", note_imp)
-    C.write_table(res_dir, "v_a_implied_EI", ["dof", "EI implied by k2 (N·mm²)"],
+    T.write_comparison(res_dir, "table_I_implied_EI", P.TABLE_I, k_imp, "stiffness", note_imp)
+    T.write_comparison(res_dir, "table_II_implied_EI", P.TABLE_II, e_imp, "error", note_imp)
+    T.write_table(res_dir, "v_a_implied_EI", ["dof", "EI implied by k2 (N·mm²)"],
                   [[d, v] for d, v in imp["per_dof_from_k2"].items()] + [["interval low", imp["interval"][0]],
                                                                         ["interval high", imp["interval"][1]]],
                   "V-A: flexural rigidity implied by Table I",
@@ -204,12 +201,12 @@ def main(quick: bool = False, progress: bool = True) -> dict:
         pv = P.TABLE_II["rows"]["e_theta"][i]
         for tag, m_, b_, sol_ in variants:
             for key, v in theta_readings(m_, b_, sol_).items():
-                rows.append([n, tag, key, v, pv, C.rel_diff(v, pv)])
-    C.write_table(res_dir, "v_a_theta_readings", ["dof", "EI", "theta_ref", "e_theta (%)", "paper (%)", "rel_diff (%)"],
+                rows.append([n, tag, key, v, pv, T.rel_diff(v, pv)])
+    T.write_table(res_dir, "v_a_theta_readings", ["dof", "EI", "theta_ref", "e_theta (%)", "paper (%)", "rel_diff (%)"],
                   rows, "V-A: e_θ of a straight member under candidate normalisers θ_ref",
                   "Eq. (16) divides by θ_t^0, the no-load tip angle, which is 0 for a straight member. "
                   "Left-out counts are summed over the table's models (stated and implied EI, every DoF).",
-                  left_out=C.combined_left_out([*(errors[n] for n in dofs), *(errors_imp[n] for n in dofs)]))
+                  left_out=T.combined_left_out([*(errors[n] for n in dofs), *(errors_imp[n] for n in dofs)]))
 
     # grid sensitivity: Cartesian 11 × 31 × 10
     with C.timed(timing, "grid_sensitivity"):
@@ -220,12 +217,12 @@ def main(quick: bool = False, progress: bool = True) -> dict:
         for tag, ms, es in (("polar 11x31x10", models, errors), ("cartesian 11x31x10", models_c, errors_c)):
             rows.append([n, tag, ms[n].stiffness[0] / 1000, ms[n].stiffness[1] / 1000,
                          *(es[n][k] for k in prbcas.planar.metrics.ERROR_KEYS)])
-    C.write_table(res_dir, "v_a_grid_sensitivity",
+    T.write_table(res_dir, "v_a_grid_sensitivity",
                   ["dof", "grid", "k1 (N·m/rad)", "k2 (N·m/rad)",
                    *(f"{k} (%)" for k in prbcas.planar.metrics.ERROR_KEYS)],
                   rows, "V-A: sensitivity of Tables I-II to the 3410-load grid (stated EI)",
                   "Left-out counts are summed over the table's models (both grids, every DoF).",
-                  left_out=C.combined_left_out([*(errors[n] for n in dofs), *(errors_c[n] for n in dofs)]))
+                  left_out=T.combined_left_out([*(errors[n] for n in dofs), *(errors_c[n] for n in dofs)]))
 
     # 82 segment-length combinations (Figs. 4-7)
     combos = length_combinations(beam.length, quick)
@@ -236,7 +233,7 @@ def main(quick: bool = False, progress: bool = True) -> dict:
     exy = arr[:, 7] + arr[:, 8]
     best = {"e_x+e_y": int(arr[np.argmin(exy), 0]), "e_theta": int(arr[np.argmin(arr[:, 9]), 0])}
     best_lengths = {k: arr[v - 1, 1:4].tolist() for k, v in best.items()}
-    C.write_table(res_dir, "v_a_length_combinations", cols, arr.tolist(),
+    T.write_table(res_dir, "v_a_length_combinations", cols, arr.tolist(),
                   f"V-A: 3-DoF models over {len(combos)} segment-length combinations (Figs. 4-7)",
                   f"Combination with the least e_x + e_y: {best['e_x+e_y']} (lengths {best_lengths['e_x+e_y']} mm); "
                   f"least e_θ: {best['e_theta']} (lengths {best_lengths['e_theta']} mm).")
@@ -246,16 +243,14 @@ def main(quick: bool = False, progress: bool = True) -> dict:
         "study": "V-A", "quick": quick, "n_loads": len(L), "n_failed": sol.n_failed, "EI": EI,
         "implied_EI": imp, "stiffness_N_mm_per_rad": {n: models[n].stiffness.tolist() for n in dofs},
         "errors": {n: {k: errors[n][k] for k in prbcas.planar.metrics.ERROR_KEYS} for n in dofs},
-        "worst_stiffness_cell": C.worst(k_cells), "worst_error_cell": C.worst(e_cells),
-        "worst_stiffness_cell_implied_EI": C.worst(k_imp),
+        "worst_stiffness_cell": T.worst(k_cells), "worst_error_cell": T.worst(e_cells),
+        "worst_stiffness_cell_implied_EI": T.worst(k_imp),
         "chord_links_errors": {n: {k: chord_errors[n][k] for k in prbcas.planar.metrics.ERROR_KEYS} for n in dofs},
         "n_combinations": len(combos), "best_combination": best, "best_combination_lengths": best_lengths,
         "timing_s": timing,
     }
-    C.write_json(res_dir / f"{NAME}.json", summary)
-    C.say(progress, f"[V-A] done in {sum(timing.values()):.1f} s")
-    return summary
+    return C.finish(res_dir, NAME, summary, progress, f"[V-A] done in {sum(timing.values()):.1f} s")
 
 
 if __name__ == "__main__":
-    main(quick="--quick" in sys.argv[1:])
+    sys.exit(C.run(main))

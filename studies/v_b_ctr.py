@@ -18,25 +18,22 @@ Two labelled extensions, beside the paper's numbers and never in place of them:
 * ``v_b_distinct_loads``: Tables IV and V refitted on the 6020 distinct loads of the paper's grid
   (:meth:`LoadSet.unique`: the grid repeats f = 0 at every ψ and ψ = 2π at ψ = 0).
 
-Run ``python studies/v_b_ctr.py [--quick]``.
+Run ``python -m studies.v_b_ctr [--quick] [--out DIR]``.
 """
 
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-import _common as C  # noqa: E402
-import _links  # noqa: E402
-import paper_values as P  # noqa: E402
-
-import prbcas  # noqa: E402
-from prbcas import plotting  # noqa: E402
-from prbcas.planar.fit.joints import inverse_kinematics  # noqa: E402
+import prbcas
+from prbcas import plotting
+from prbcas.planar.fit.joints import inverse_kinematics
+from studies import _common as C
+from studies import _links
+from studies import _tables as T
+from studies import paper_values as P
 
 NAME = "v_b_ctr"
 FIG3_DOFS = (3, 4, 10, 30)
@@ -115,7 +112,7 @@ def fig3(beam, models, out_path, progress, dofs=FIG3_DOFS):
     fig.legend(handles, labels, loc="outside lower center", ncol=5, fontsize=8.5)
     fig.suptitle("CTR inner tube: continuum shape vs PRB equilibria under the same tip force (Fig. 3)",
                  fontsize=10.5)
-    plotting.save(fig, out_path)
+    C.save_figure(fig, out_path)
     return tip_errors
 
 
@@ -133,7 +130,7 @@ def fig_stiffness(models, dofs, out_path):
                    title="CTR inner tube: PRB joint stiffness (Table IV)")
     ax.set_xticks(list(dofs))
     ax.legend()
-    plotting.save(fig, out_path)
+    C.save_figure(fig, out_path)
 
 
 def fig_errors(errors, dofs, out_path):
@@ -153,15 +150,13 @@ def fig_errors(errors, dofs, out_path):
         ax.minorticks_off()
         # below the axes, so that no legend hides a point (the paper's e_fy at n = 3, 4 sits low left)
         ax.legend(fontsize=7, ncol=3, loc="upper center", bbox_to_anchor=(0.5, -0.2))
-    plotting.save(fig, out_path)
+    C.save_figure(fig, out_path)
 
 
 def distinct_loads_table(res_dir, beam, L, dofs, models, errors, progress) -> dict:
     """Tables IV and V refitted on ``L.unique()`` next to the paper's grid ``L``; returns the changes (%)."""
     U = L.unique()
-    sol_u = prbcas.solve_beams(beam, U, progress=progress)
-    models_u = dict(zip(dofs, prbcas.fit_prb(beam, dof=list(dofs), solution=sol_u)))
-    errors_u = {n: prbcas.evaluate(models_u[n], beam, solution=sol_u) for n in dofs}
+    sol_u, models_u, errors_u = C.solve_fit_evaluate(beam, U, dofs, progress, "distinct loads")
     rows, change = [], {}
     for n in dofs:
         for key in _links.QUANTITIES:
@@ -172,9 +167,9 @@ def distinct_loads_table(res_dir, beam, L, dofs, models, errors, progress) -> di
                 grid, uniq = errors[n][key], errors_u[n][key]
             table = P.TABLE_IV if key in ("k1", "k2") else P.TABLE_V
             paper = table["rows"][key][table["dofs"].index(n)]
-            rows.append([key, n, paper, grid, uniq, C.rel_diff(uniq, grid)])
-            change[f"{key}, n={n}"] = C.rel_diff(uniq, grid)
-    C.write_table(res_dir, "v_b_distinct_loads",
+            rows.append([key, n, paper, grid, uniq, T.rel_diff(uniq, grid)])
+            change[f"{key}, n={n}"] = T.rel_diff(uniq, grid)
+    T.write_table(res_dir, "v_b_distinct_loads",
                   ["quantity", "dof", "paper", f"prbcas, paper's grid ({len(L)} loads)",
                    f"prbcas, distinct loads ({len(U)})", "change (%)"], rows,
                   "V-B: Tables IV and V on the distinct loads of the paper's grid",
@@ -205,12 +200,12 @@ def main(quick: bool = False, progress: bool = True) -> dict:
     with C.timed(timing, "evaluate"):
         for n in C.progress_iter(dofs, progress, "V-B evaluate"):
             errors[n] = prbcas.evaluate(models[n], beam, solution=sol)
-    k_cells = C.stiffness_cells(P.TABLE_IV, models)
-    e_cells = C.error_cells(P.TABLE_V, errors)
+    k_cells = T.stiffness_cells(P.TABLE_IV, models)
+    e_cells = T.error_cells(P.TABLE_V, errors)
     grid_note = (f"Loads: {len(L)} ({'quick ' if quick else ''}polar grid f ∈ [0, 7.5] mN, ψ ∈ [0, 2π], "
                  f"m ∈ [0, 200] mN·mm); continuum failures: {sol.n_failed}.")
-    C.write_comparison(res_dir, "table_IV", P.TABLE_IV, k_cells, "stiffness", grid_note)
-    C.write_comparison(res_dir, "table_V", P.TABLE_V, e_cells, "error",
+    T.write_comparison(res_dir, "table_IV", P.TABLE_IV, k_cells, "stiffness", grid_note)
+    T.write_comparison(res_dir, "table_V", P.TABLE_V, e_cells, "error",
                        grid_note + " Errors by prbcas.evaluate defaults (see prbcas/metrics.py).")
 
     # force-error readings next to Table V
@@ -222,7 +217,7 @@ def main(quick: bool = False, progress: bool = True) -> dict:
         rows.append(["paper (Table V)", n] + [P.TABLE_V["rows"][k][i] for k in ("e_fx", "e_fy", "e_m")])
         for key, vals in readings[n].items():
             rows.append([key, n, *vals])
-    C.write_table(res_dir, "v_b_force_error_readings", ["reading", "dof", "e_fx (%)", "e_fy (%)", "e_m (%)"], rows,
+    T.write_table(res_dir, "v_b_force_error_readings", ["reading", "dof", "e_fx (%)", "e_fy (%)", "e_m (%)"], rows,
                   "V-B: force errors of Eq. (16) under each reading of ŵ and of the normaliser",
                   "Readings: wrench_estimate/force_normaliser of prbcas.evaluate. 'ik': J and Δφ at the "
                   "continuum-IK configuration (default); 'ik-jacobian': J there, Δφ from the chain's "
@@ -230,11 +225,11 @@ def main(quick: bool = False, progress: bool = True) -> dict:
                   "The last row per DoF is not a force error: it is the mean tip-pose error of the chain's "
                   "equilibrium divided by the mean tip displacement from the no-load pose (x, y, θ). "
                   "Left-out counts are summed over the table's models (every DoF).",
-                  left_out=C.combined_left_out([errors[n] for n in dofs]))
+                  left_out=T.combined_left_out([errors[n] for n in dofs]))
 
     # extension 1: chord links, from the same continuum solutions
     with C.timed(timing, "chord_links"):
-        chord_models, chord_errors = _links.fit_and_evaluate(beam, sol, dofs, "chord")
+        chord_models, chord_errors = C.fit_and_evaluate(beam, sol, dofs, links="chord")
     _links.links_table(res_dir, "v_b_chord_links", "V-B CTR tube", P.TABLE_IV, P.TABLE_V,
                        ({n: models[n] for n in dofs}, errors), (chord_models, chord_errors), dofs, grid_note)
     # extension 2: Tables IV and V on the distinct loads of the paper's grid
@@ -254,18 +249,17 @@ def main(quick: bool = False, progress: bool = True) -> dict:
         "study": "V-B", "quick": quick, "n_loads": len(L), "n_failed": sol.n_failed,
         "stiffness_N_mm_per_rad": {n: models[n].stiffness.tolist() for n in fit_dofs},
         "errors": {n: {k: errors[n][k] for k in prbcas.planar.metrics.ERROR_KEYS} for n in dofs},
-        "worst_stiffness_cell": C.worst(k_cells), "worst_error_cell": C.worst(e_cells),
+        "worst_stiffness_cell": T.worst(k_cells), "worst_error_cell": T.worst(e_cells),
         "force_error_readings": readings, "fig3_tip_errors_mm": tip_errors, "timing_s": timing,
         "chord_links": {"stiffness_N_mm_per_rad": {n: chord_models[n].stiffness.tolist() for n in dofs},
                         "errors": {n: {k: chord_errors[n][k] for k in prbcas.planar.metrics.ERROR_KEYS} for n in dofs},
                         "e_x_arc_over_chord": _links.ratio_summary(errors, chord_errors)},
         "distinct_loads": distinct,
     }
-    C.write_json(res_dir / f"{NAME}.json", summary)
-    C.say(progress, f"[V-B] done in {sum(timing.values()):.1f} s; worst stiffness "
-                    f"{C.worst(k_cells).get('rel_diff', float('nan')):+.2f}%")
-    return summary
+    done = (f"[V-B] done in {sum(timing.values()):.1f} s; worst stiffness "
+            f"{T.worst(k_cells).get('rel_diff', float('nan')):+.2f}%")
+    return C.finish(res_dir, NAME, summary, progress, done)
 
 
 if __name__ == "__main__":
-    main(quick="--quick" in sys.argv[1:])
+    sys.exit(C.run(main))

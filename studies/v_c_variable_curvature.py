@@ -5,24 +5,21 @@ r(s) = a·s + b, 27 mm at the base and 9 mm at the tip, i.e. κ0(s) = 1/(27 − 
 Loads: "the loading condition and all the other parameters are similar to" V-B, so the same 6820
 polar loads f ∈ [0, 7.5] mN × ψ ∈ [0, 2π] × m ∈ [0, 200] mN·mm (11·31·20).
 
-Run ``python studies/v_c_variable_curvature.py [--quick]``.
+Run ``python -m studies.v_c_variable_curvature [--quick] [--out DIR]``.
 """
 
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-import _common as C  # noqa: E402
-import paper_values as P  # noqa: E402
-import v_b_ctr  # noqa: E402
-
-import prbcas  # noqa: E402
-from prbcas import plotting  # noqa: E402
+import prbcas
+from prbcas import plotting
+from studies import _common as C
+from studies import _tables as T
+from studies import paper_values as P
+from studies import v_b_ctr
 
 NAME = "v_c_variable_curvature"
 
@@ -39,7 +36,7 @@ def fig_stiffness_profile(models, dofs, beam, out_path):
     plotting.label(ax, "joint position s_i", "mm", "k_i · l_i", "N·mm²",
                    title="Variable-curvature tube: joint stiffness × segment length")
     ax.legend(ncol=3, fontsize=8)
-    plotting.save(fig, out_path)
+    C.save_figure(fig, out_path)
 
 
 def main(quick: bool = False, progress: bool = True) -> dict:
@@ -52,13 +49,13 @@ def main(quick: bool = False, progress: bool = True) -> dict:
     C.say(progress, f"[V-C] {beam!r}: {len(L)} loads, DoF {dofs}")
     with C.timed(timing, "tables"):
         sol, models, errors = C.solve_fit_evaluate(beam, L, dofs, progress, "V-C")
-    k_cells = C.stiffness_cells(P.TABLE_VI, models)
-    e_cells = C.error_cells(P.TABLE_VII, errors)
+    k_cells = T.stiffness_cells(P.TABLE_VI, models)
+    e_cells = T.error_cells(P.TABLE_VII, errors)
     theta0 = float(sol.unloaded.tip[2])
     note = (f"Loads: {len(L)} ({'quick ' if quick else ''}V-B polar grid); r(s) = 27 − 18·s/S mm; "
             f"no-load tip angle θ_t^0 = {theta0:.4f} rad (the e_θ normaliser); continuum failures: {sol.n_failed}.")
-    C.write_comparison(res_dir, "table_VI", P.TABLE_VI, k_cells, "stiffness", note)
-    C.write_comparison(res_dir, "table_VII", P.TABLE_VII, e_cells, "error",
+    T.write_comparison(res_dir, "table_VI", P.TABLE_VI, k_cells, "stiffness", note)
+    T.write_comparison(res_dir, "table_VII", P.TABLE_VII, e_cells, "error",
                        note + " Table VII's e_θ for DoF 4-20 repeats Table V's digit for digit.")
     with C.timed(timing, "figures"):
         fig_stiffness_profile(models, dofs, beam, fig_dir / "v_c_stiffness_profile.png")
@@ -66,12 +63,10 @@ def main(quick: bool = False, progress: bool = True) -> dict:
         "study": "V-C", "quick": quick, "n_loads": len(L), "n_failed": sol.n_failed, "theta0": theta0,
         "stiffness_N_mm_per_rad": {n: models[n].stiffness.tolist() for n in dofs},
         "errors": {n: {k: errors[n][k] for k in prbcas.planar.metrics.ERROR_KEYS} for n in dofs},
-        "worst_stiffness_cell": C.worst(k_cells), "worst_error_cell": C.worst(e_cells), "timing_s": timing,
+        "worst_stiffness_cell": T.worst(k_cells), "worst_error_cell": T.worst(e_cells), "timing_s": timing,
     }
-    C.write_json(res_dir / f"{NAME}.json", summary)
-    C.say(progress, f"[V-C] done in {sum(timing.values()):.1f} s")
-    return summary
+    return C.finish(res_dir, NAME, summary, progress, f"[V-C] done in {sum(timing.values()):.1f} s")
 
 
 if __name__ == "__main__":
-    main(quick="--quick" in sys.argv[1:])
+    sys.exit(C.run(main))

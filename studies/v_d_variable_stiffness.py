@@ -9,24 +9,21 @@ finds the base rigidity EI_0 that Table VIII implies (the factor under which eve
 rounds to prbcas's stiffness, :func:`_common.implied_scale`), re-solves with it and writes Tables
 VIII-IX again, labelled as computed with the implied value, not the stated one.
 
-Run ``python studies/v_d_variable_stiffness.py [--quick]``.
+Run ``python -m studies.v_d_variable_stiffness [--quick] [--out DIR]``.
 """
 
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-import _common as C  # noqa: E402
-import paper_values as P  # noqa: E402
-import v_a_catheter  # noqa: E402
-
-import prbcas  # noqa: E402
-from prbcas import plotting  # noqa: E402
+import prbcas
+from prbcas import plotting
+from studies import _common as C
+from studies import _tables as T
+from studies import paper_values as P
+from studies import v_a_catheter
 
 NAME = "v_d_variable_stiffness"
 
@@ -61,7 +58,7 @@ def fig_stiffness(models, dofs, out_path, models_imp=None):
     if models_imp is not None:
         handles.append(Line2D([], [], color="0.3", ls="--", label="prbcas, EI0 implied by Table VIII"))
     ax.legend(handles=handles, fontsize=7.5, ncol=2, loc="upper right")
-    plotting.save(fig, out_path)
+    C.save_figure(fig, out_path)
 
 
 def main(quick: bool = False, progress: bool = True) -> dict:
@@ -75,28 +72,28 @@ def main(quick: bool = False, progress: bool = True) -> dict:
     C.say(progress, f"[V-D] {beam!r}: {len(L)} loads, DoF {dofs}")
     with C.timed(timing, "tables"):
         sol, models, errors = C.solve_fit_evaluate(beam, L, dofs, progress, "V-D")
-    k_cells = C.stiffness_cells(P.TABLE_VIII, models)
-    e_cells = C.error_cells(P.TABLE_IX, errors)
+    k_cells = T.stiffness_cells(P.TABLE_VIII, models)
+    e_cells = T.error_cells(P.TABLE_IX, errors)
     note = (f"Loads: {len(L)} ({'quick ' if quick else ''}V-A polar grid); EI(s) = {EI0:.4g}·(1 − s/(2S)) N·mm² "
             f"as stated; continuum failures: {sol.n_failed}.")
-    C.write_comparison(res_dir, "table_VIII", P.TABLE_VIII, k_cells, "stiffness", note)
-    C.write_comparison(res_dir, "table_IX", P.TABLE_IX, e_cells, "error", note)
+    T.write_comparison(res_dir, "table_VIII", P.TABLE_VIII, k_cells, "stiffness", note)
+    T.write_comparison(res_dir, "table_IX", P.TABLE_IX, e_cells, "error", note)
 
-    sc = C.implied_scale(k_cells, skip_rows=("k1",))
+    sc = T.implied_scale(k_cells, skip_rows=("k1",))
     EI0_imp = EI0 * sc["estimate"]
     with C.timed(timing, "implied_EI0"):
         beam_imp = beam_with_base_EI(EI0_imp)
         _, models_imp, errors_imp = C.solve_fit_evaluate(beam_imp, L, dofs, progress, "V-D implied EI0")
-    k_imp = C.stiffness_cells(P.TABLE_VIII, models_imp)
-    e_imp = C.error_cells(P.TABLE_IX, errors_imp)
+    k_imp = T.stiffness_cells(P.TABLE_VIII, models_imp)
+    e_imp = T.error_cells(P.TABLE_IX, errors_imp)
     ratios = np.array(sc["per_cell"])
     note_imp = (f"Not the paper's stated parameters: EI0 = {EI0_imp:.4g} N·mm², the base rigidity Table VIII implies "
                 f"(factor {sc['estimate']:.4f} on the stated {EI0:.4g}, from the non-base joints k2..kn; "
                 f"all those cells consistent: {sc['consistent']}, "
                 f"interval {EI0 * sc['interval'][0]:.4g}-{EI0 * sc['interval'][1]:.4g} N·mm²). Same loads.")
-    C.write_comparison(res_dir, "table_VIII_implied_EI", P.TABLE_VIII, k_imp, "stiffness", note_imp)
-    C.write_comparison(res_dir, "table_IX_implied_EI", P.TABLE_IX, e_imp, "error", note_imp)
-    C.write_table(res_dir, "v_d_implied_EI", ["quantity", "value"],
+    T.write_comparison(res_dir, "table_VIII_implied_EI", P.TABLE_VIII, k_imp, "stiffness", note_imp)
+    T.write_comparison(res_dir, "table_IX_implied_EI", P.TABLE_IX, e_imp, "error", note_imp)
+    T.write_table(res_dir, "v_d_implied_EI", ["quantity", "value"],
                   [["stated EI0 (N·mm²)", EI0], ["implied factor (estimate)", sc["estimate"]],
                    ["implied factor, interval low", sc["interval"][0]],
                    ["implied factor, interval high", sc["interval"][1]],
@@ -111,14 +108,12 @@ def main(quick: bool = False, progress: bool = True) -> dict:
         "implied_factor": sc, "implied_EI0": EI0_imp,
         "stiffness_N_mm_per_rad": {n: models[n].stiffness.tolist() for n in dofs},
         "errors": {n: {k: errors[n][k] for k in prbcas.planar.metrics.ERROR_KEYS} for n in dofs},
-        "worst_stiffness_cell": C.worst(k_cells), "worst_error_cell": C.worst(e_cells),
-        "worst_stiffness_cell_implied": C.worst(k_imp), "worst_error_cell_implied": C.worst(e_imp),
+        "worst_stiffness_cell": T.worst(k_cells), "worst_error_cell": T.worst(e_cells),
+        "worst_stiffness_cell_implied": T.worst(k_imp), "worst_error_cell_implied": T.worst(e_imp),
         "timing_s": timing,
     }
-    C.write_json(res_dir / f"{NAME}.json", summary)
-    C.say(progress, f"[V-D] done in {sum(timing.values()):.1f} s")
-    return summary
+    return C.finish(res_dir, NAME, summary, progress, f"[V-D] done in {sum(timing.values()):.1f} s")
 
 
 if __name__ == "__main__":
-    main(quick="--quick" in sys.argv[1:])
+    sys.exit(C.run(main))

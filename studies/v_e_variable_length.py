@@ -11,23 +11,20 @@ fit quality is R² in log space and the largest relative residual |k_fit/k − 1
 Reference: for a uniform member under pure moments, Eq. (14) gives k1 = 2EI/l and k_i = EI/l with
 l = s/n, i.e. κ = 2nEI (k1), nEI (k2) and σ = 1 exactly; the fitted values are compared with it.
 
-Run ``python studies/v_e_variable_length.py [--quick]``.
+Run ``python -m studies.v_e_variable_length [--quick] [--out DIR]``.
 """
 
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-import _common as C  # noqa: E402
-import v_b_ctr  # noqa: E402
-
-import prbcas  # noqa: E402
-from prbcas import plotting  # noqa: E402
+import prbcas
+from prbcas import plotting
+from studies import _common as C
+from studies import _tables as T
+from studies import v_b_ctr
 
 NAME = "v_e_variable_length"
 DOF = 30
@@ -80,13 +77,13 @@ def main(quick: bool = False, progress: bool = True) -> dict:
     EI = float(tube(10.0).EI(0.0))
     fits = {"k1": power_fit(arr[:, 0], arr[:, 1]), "k2": power_fit(arr[:, 0], arr[:, 2])}
     ref = {"k1": 2 * n * EI, "k2": n * EI}
-    C.write_table(res_dir, "v_e_variable_length",
+    T.write_table(res_dir, "v_e_variable_length",
                   ["S (mm)", "k1 (N·mm/rad)", "k2 mean of k2..kn (N·mm/rad)", "k2..kn spread (relative)",
                    "continuum failures"],
                   rows, f"V-E: {n}-DoF stiffness against member length (V-B tube, {len(L)} loads per length)")
     fit_rows = [[key, f["kappa"], f["sigma"], f["r2_log"], 1 - f["r2_log"], f["max_rel_residual"], ref[key], 1.0,
-                 C.rel_diff(f["kappa"], ref[key])] for key, f in fits.items()]
-    C.write_table(res_dir, "v_e_power_law",
+                 T.rel_diff(f["kappa"], ref[key])] for key, f in fits.items()]
+    T.write_table(res_dir, "v_e_power_law",
                   ["stiffness", "kappa (N·mm^(1+sigma)/rad)", "sigma", "R² (log-log)", "1 − R²", "max |k_fit/k − 1|",
                    "kappa, pure-moment reference", "sigma, reference", "kappa vs reference (%)"],
                   fit_rows, "V-E: Eq. (17) k = κ·s^(−σ) fitted by log-log least squares",
@@ -114,7 +111,7 @@ def main(quick: bool = False, progress: bool = True) -> dict:
         plotting.label(ax, "member length s", "mm", "joint stiffness", "N·m/rad",
                        title=f"Fig. 8: {n}-DoF PRB stiffness of a variable-length tube (Eq. 17 fit)")
         ax.legend(fontsize=8)
-        plotting.save(fig, fig_dir / "fig8_variable_length_stiffness.png")
+        C.save_figure(fig, fig_dir / "fig8_variable_length_stiffness.png")
     summary = {"study": "V-E", "quick": quick, "dof": n, "n_loads": len(L), "lengths_mm": S_all.tolist(),
                "k1": arr[:, 1].tolist(), "k2": arr[:, 2].tolist(), "fits": fits, "reference": ref,
                "n_failed": int(arr[:, 4].sum()), "timing_s": timing}
@@ -125,4 +122,4 @@ def main(quick: bool = False, progress: bool = True) -> dict:
 
 
 if __name__ == "__main__":
-    main(quick="--quick" in sys.argv[1:])
+    sys.exit(C.run(main))

@@ -1,13 +1,14 @@
 """The study figures show what they claim: no legend over the data, every mark explained, a key.
 
-The plotting functions of studies/v_a_catheter.py and studies/v_b_ctr.py are run on small synthetic
-inputs with ``plotting.save`` captured, and the drawn figure is inspected in display coordinates.
+The plotting functions of studies/v_a_catheter.py and studies/v_b_ctr.py (modules of the ``studies``
+package) are run on small synthetic inputs with the studies' figure writer
+(``studies._common.save_figure``) captured, so that nothing is written, and the drawn figure is
+inspected in display coordinates.
 """
 
 from __future__ import annotations
 
-import importlib.util
-import sys
+import importlib
 from pathlib import Path
 
 import matplotlib
@@ -16,28 +17,26 @@ matplotlib.use("Agg")
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from prbcas import plotting  # noqa: E402
-
-STUDIES = Path(__file__).resolve().parents[1] / "studies"
+from studies import _common  # noqa: E402
 
 
 def load(name):
-    sys.path.insert(0, str(STUDIES))
-    spec = importlib.util.spec_from_file_location(f"fig_study_{name}", STUDIES / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return importlib.import_module(f"studies.{name}")
+
+
+def _keeper(figs):
+    def keep(fig, path, **savefig_kw):
+        fig.canvas.draw()
+        figs[Path(path).name] = fig
+        return Path(path)
+
+    return keep
 
 
 @pytest.fixture()
 def captured(monkeypatch):
     figs = {}
-
-    def keep(fig, path):
-        fig.canvas.draw()
-        figs[Path(path).name] = fig
-
-    monkeypatch.setattr(plotting, "save", keep)
+    monkeypatch.setattr(_common, "save_figure", _keeper(figs))
     return figs
 
 
@@ -70,15 +69,12 @@ def figures_4_to_7(tmp_path_factory):
     """Figs. 4-7 drawn once from synthetic combination data: {file name: (figure, data)}."""
     mp = pytest.MonkeyPatch()
     figs = {}
-
-    def keep(fig, path):
-        fig.canvas.draw()
-        figs[Path(path).name] = fig
-
-    mp.setattr(plotting, "save", keep)
+    mp.setattr(_common, "save_figure", _keeper(figs))
     va, arr = combos()
-    va.figures_4_to_7(arr, tmp_path_factory.mktemp("figs"), 50.0)
+    folder = tmp_path_factory.mktemp("figs")
+    va.figures_4_to_7(arr, folder, 50.0)
     mp.undo()
+    assert not list(folder.iterdir())  # captured, not written
     return figs, arr
 
 

@@ -1,30 +1,39 @@
 """Every case-study script runs in quick mode (few loads, low DoF) and writes what it promises.
 
-The scripts write into a temporary folder (``PRBCAS_STUDIES_OUT``), never into studies/results or
-figures/. Checks compare against independent references: the pure-moment closed form of Eq. (14)
-(k1 = 2EI/l, k_i = EI/l for a uniform member, fitted on the studies' own pure-moment loads), the
-paper's values as typed in paper_values.py and the studies' returned results for every CSV cell,
-and the paper's printed counts.
+The scripts are modules of the ``studies`` package. They write into a temporary folder
+(``PRBCAS_STUDIES_OUT``), never into studies/results or figures/, under a umask of 0o027 that every
+file must honour (mode 0o640). Checks compare against independent references: the pure-moment
+closed form of Eq. (14) (k1 = 2EI/l, k_i = EI/l for a uniform member, fitted on the studies' own
+pure-moment loads), the paper's values as typed in paper_values.py and the studies' returned
+results for every CSV cell, and the paper's printed counts. Every study and benchmark takes
+``--help`` (``python -m studies.NAME --help`` prints its usage and writes nothing), ``--out`` and
+``--quick``; ``prbcas reproduce`` imports them as modules of the checkout's ``studies`` package.
 """
 
 from __future__ import annotations
 
 import csv
-import importlib.util
+import importlib
+import os
+import shutil
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from studies import paper_values as P
+
 STUDIES = Path(__file__).resolve().parents[1] / "studies"
 SCRIPTS = ["v_a_catheter", "v_b_ctr", "v_c_variable_curvature", "v_d_variable_stiffness", "v_e_variable_length"]
+#: The umask of the quick runs, and the mode every file they write must have.
+UMASK, MODE = 0o027, 0o640
 
 
 def load(name):
-    spec = importlib.util.spec_from_file_location(f"study_{name}", STUDIES / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return importlib.import_module(f"studies.{name}")
 
 
 @pytest.fixture(scope="module")
@@ -32,7 +41,9 @@ def out(tmp_path_factory):
     root = tmp_path_factory.mktemp("studies_out")
     mp = pytest.MonkeyPatch()
     mp.setenv("PRBCAS_STUDIES_OUT", str(root))
+    old = os.umask(UMASK)
     yield root
+    os.umask(old)
     mp.undo()
 
 
@@ -46,12 +57,14 @@ def read_csv(path):
         return list(csv.DictReader(fh))
 
 
-def test_every_script_exposes_main_with_the_cli_contract():
+def test_every_registered_study_exposes_main_with_the_cli_contract():
     import inspect
 
-    for name in SCRIPTS:
-        sig = inspect.signature(load(name).main)
-        assert list(sig.parameters) == ["quick", "progress"]
+    from prbcas import reproduce
+
+    for script in reproduce.STUDIES.values():
+        sig = inspect.signature(load(Path(script).stem).main)
+        assert list(sig.parameters) == ["quick", "progress"], script
         assert sig.parameters["quick"].default is False and sig.parameters["progress"].default is True
 
 
@@ -63,7 +76,15 @@ def test_quick_runs_write_tables_and_figures_only_to_the_redirected_folder(runs,
     for png in ("fig3_ctr_shapes.png", "fig4_catheter_length_combinations.png", "fig8_variable_length_stiffness.png",
                 "v_b_stiffness.png", "v_b_errors.png"):
         assert (fig / png).stat().st_size > 10_000, png
-    assert not list(res.glob(".tmp-*")) and not list(fig.glob(".tmp-*"))
+    assert not [p for p in (*res.iterdir(), *fig.iterdir()) if p.name.startswith(".")]  # no temporary file left
+
+
+def test_every_file_of_the_quick_runs_has_the_umasks_mode(runs, out):
+    """Written through a temporary file, every table, JSON summary and figure still gets the mode a
+    new file gets under the umask (0o666 & ~0o027 = 0o640), not mkstemp's 0o600."""
+    files = [p for p in out.rglob("*") if p.is_file()]
+    assert len(files) > 40
+    assert {p.name: oct(p.stat().st_mode & 0o777) for p in files if p.stat().st_mode & 0o777 != MODE} == {}
 
 
 def _range(label):
@@ -76,11 +97,6 @@ def test_comparison_cells_hold_the_paper_values_and_the_study_results(runs, out)
     """Each CSV cell links two independent sources: the paper column must be the value typed in
     studies/paper_values.py, the prbcas column the study's own result (its returned summary, not the
     CSV), and the relative difference (prbcas − paper)/|paper| of those two."""
-    import sys
-
-    sys.path.insert(0, str(STUDIES))
-    import paper_values as P
-
     for study, stem, table, kind in (("v_a_catheter", "table_I", P.TABLE_I, "k"),
                                      ("v_a_catheter", "table_II", P.TABLE_II, "e"),
                                      ("v_b_ctr", "table_IV", P.TABLE_IV, "k"),
@@ -193,11 +209,6 @@ def test_force_error_readings_include_the_default_and_the_consistency_check(runs
 
 
 def test_paper_values_are_transcribed_with_consistent_shapes():
-    import sys
-
-    sys.path.insert(0, str(STUDIES))
-    import paper_values as P
-
     for t in P.ALL_TABLES.values():
         for label, values in t["rows"].items():
             assert len(values) == len(t["dofs"]), (t["number"], label)
@@ -268,3 +279,119 @@ def test_report_quotes_the_committed_report_checks_values():
         for key in ("e_x (%)", "e_theta (%)"):
             quoted = " / ".join(f"{float(r[key]):#.3g}" for r in rows if r["chain pose"] == pose)
             assert quoted in report, (pose, key, quoted)
+
+
+# -- the command line, the writers and the package ----------------------------------------------------
+ROOT = STUDIES.parent
+
+
+def _scripts() -> list[str]:
+    """Every module of studies/ and studies/benchmarks/ that runs as a script (has a __main__ block)."""
+    files = sorted([*STUDIES.glob("*.py"), *STUDIES.glob("benchmarks/*.py")])
+    return [".".join(p.relative_to(ROOT).with_suffix("").parts) for p in files
+            if 'if __name__ == "__main__":' in p.read_text(encoding="utf-8")]
+
+
+def _snapshot() -> tuple[str, dict]:
+    """``git status --porcelain`` of the checkout and (size, mtime) of every file under studies/ and
+    figures/ (the ignored studies/results/quick/ included, __pycache__ left out)."""
+    status = subprocess.run(["git", "status", "--porcelain"], cwd=ROOT, capture_output=True, text=True, check=True)
+    files = {str(p): (p.stat().st_size, p.stat().st_mtime_ns) for top in (STUDIES, ROOT / "figures")
+             for p in top.rglob("*") if p.is_file() and "__pycache__" not in p.parts}
+    return status.stdout, files
+
+
+def test_every_study_and_benchmark_prints_its_usage_and_writes_nothing():
+    """``python -m studies.NAME --help`` exits 0 with its usage (the shared --out and --quick where it
+    writes anything) before anything runs: the checkout is left as it was."""
+    if shutil.which("git") is None or not (ROOT / ".git").exists():
+        pytest.skip("needs the git checkout")
+    names = _scripts()
+    assert len(names) >= 25 and "studies.v_b_ctr" in names and "studies.benchmarks.round_two" in names
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]),
+               PYTHONDONTWRITEBYTECODE="1", MPLBACKEND="Agg")
+    before = _snapshot()
+
+    def run(name):
+        return subprocess.run([sys.executable, "-m", name, "--help"], cwd=ROOT, env=env, capture_output=True,
+                              text=True, timeout=300)
+
+    with ThreadPoolExecutor(max_workers=4) as pool:
+        procs = dict(zip(names, pool.map(run, names)))
+    for name, proc in procs.items():
+        assert proc.returncode == 0, (name, proc.stderr[-2000:])
+        assert proc.stdout.startswith(f"usage: python -m {name} "), (name, proc.stdout[:200])
+        if name not in ("studies.compare_tables", "studies.benchmarks._round_two_workers"):
+            assert "--out DIR" in proc.stdout and "--quick" in proc.stdout, name
+    assert _snapshot() == before
+
+
+def test_the_shared_command_line_passes_quick_and_out_and_returns_the_status(tmp_path, monkeypatch, capsys):
+    from studies import _common as C
+
+    monkeypatch.delenv("PRBCAS_STUDIES_OUT", raising=False)
+    seen = []
+
+    def main(quick=False, progress=True):
+        seen.append((quick, progress, C.output_dirs(quick)))
+        return seen[-1][0] and 3
+
+    assert C.run(main, ["--quick", "--out", str(tmp_path / "o")]) == 3
+    assert seen[-1] == (True, True, (tmp_path / "o" / "results", tmp_path / "o" / "figures"))
+    assert "PRBCAS_STUDIES_OUT" not in os.environ  # restored after the run
+    monkeypatch.setenv("PRBCAS_STUDIES_OUT", str(tmp_path / "env"))
+    assert C.run(lambda quick, progress: {"rows": 1}, []) == 0  # a dict or None returned: status 0
+    assert C.output_dirs(False)[0] == tmp_path / "env" / "results"
+    assert C.output_dirs(False, tmp_path / "arg")[1] == tmp_path / "arg" / "figures"  # --out before the variable
+    with pytest.raises(SystemExit) as exc:
+        C.run(main, ["--help"])
+    assert exc.value.code == 0 and "--out DIR" in capsys.readouterr().out and len(seen) == 1
+    with pytest.raises(SystemExit) as exc:
+        C.run(main, ["--frobnicate"])
+    assert exc.value.code == 2 and len(seen) == 1
+
+
+@pytest.mark.parametrize("umask", [0o002, 0o077])
+def test_the_writers_give_new_files_the_umasks_mode(tmp_path, umask):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from studies import _common as C
+    from studies import _tables as T
+
+    old = os.umask(umask)
+    try:
+        C.atomic_write_text(tmp_path / "a.txt", "θ\n")
+        C.write_json(tmp_path / "a.json", {"x": np.float64(1.5), 3: [np.arange(2)]})
+        T.write_table(tmp_path, "t", ["a", "b"], [[1, 0.1]], "title")
+        C.save_figure(plt.figure(), tmp_path / "f.png", dpi=20)
+    finally:
+        os.umask(old)
+    modes = {p.name: p.stat().st_mode & 0o777 for p in tmp_path.iterdir()}
+    assert modes == dict.fromkeys(["a.txt", "a.json", "t.csv", "t.md", "f.png"], 0o666 & ~umask)
+    assert (tmp_path / "a.txt").read_bytes() == "θ\n".encode()
+    assert (tmp_path / "a.json").read_text() == '{\n  "3": [\n    [\n      0,\n      1\n    ]\n  ],\n  "x": 1.5\n}\n'
+    assert (tmp_path / "f.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_reproduce_imports_the_studies_as_modules_of_the_checkouts_package(tmp_path):
+    """``prbcas reproduce`` runs ``studies.NAME`` of the checkout's folder; another folder's ``studies``
+    (here a fake one) is imported only while it runs, and the checkout's package is put back."""
+    from prbcas import reproduce
+
+    real = importlib.import_module("studies")
+    with reproduce.studies_package(STUDIES):
+        module = reproduce.load_study(STUDIES / "v_b_ctr.py")
+    assert module.__name__ == "studies.v_b_ctr" and module is importlib.import_module("studies.v_b_ctr")
+    fake = tmp_path / "studies"
+    fake.mkdir()
+    (fake / "v_b_ctr.py").write_text("def main(quick=False, progress=True):\n    return 0\n")
+    with reproduce.studies_package(fake):
+        other = reproduce.load_study(fake / "v_b_ctr.py")
+        assert Path(other.__file__) == fake / "v_b_ctr.py" and "studies._tables" not in sys.modules
+    assert sys.modules["studies"] is real and sys.modules["studies.v_b_ctr"] is module
+    (fake / "x.py").write_text("y = 1\n")
+    with reproduce.studies_package(fake), pytest.raises(ValueError, match="main"):
+        reproduce.load_study(fake / "x.py")

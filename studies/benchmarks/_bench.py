@@ -1,13 +1,18 @@
-"""Shared helpers of the speed benchmarks: output paths, machine description, result files.
+"""Shared helpers of the speed benchmarks: output folders, machine description, result files.
 
-Benchmarks write ``studies/results/benchmarks/<name>.json`` (all numbers) and ``<name>.md`` (the
-table printed to the terminal) and their figures to ``figures/bench_<name>.png``. They are not part
-of the test suite.
+Benchmarks write ``<name>.json`` (all numbers) and ``<name>.md`` (the table printed to the
+terminal) to ``studies/results/benchmarks/`` and their figures to ``figures/bench_<name>.png``;
+with ``--quick`` to ``studies/results/quick/benchmarks/`` and ``studies/results/quick/figures/``, with
+``--out DIR`` to ``DIR/results/benchmarks/`` and ``DIR/figures/`` (:func:`output_dirs`). Every file
+is written atomically with the umask's mode (:mod:`studies._common`). They are not part of the test
+suite.
+
+Only the standard library, NumPy and CasADi are imported at import time: the benchmark workers of
+``round_two.py`` import this module under the previous code's prbcas.
 """
 
 from __future__ import annotations
 
-import json
 import os
 import platform
 import time
@@ -18,11 +23,27 @@ import numpy as np
 
 BENCH = Path(__file__).resolve().parent
 REPO = BENCH.parent.parent
-RESULTS = REPO / "studies" / "results" / "benchmarks"
-FIGURES = REPO / "figures"
 
 #: The CTR inner tube's load set of Section V-B (Table IV/V): 11 × 31 × 20 = 6820 loads.
 CTR_LOADS = dict(f=(0.0, 0.0075, 11), psi=(0.0, 2 * np.pi, 31), m=(0.0, 0.2, 20))
+
+
+def output_dirs(args) -> tuple[Path, Path]:
+    """(results folder, figures folder) of a benchmark run from its parsed ``--quick`` and ``--out``."""
+    from studies import _common as C
+
+    res, fig = C.output_dirs(args.quick, args.out)
+    res = res / "benchmarks"
+    res.mkdir(parents=True, exist_ok=True)
+    return res, fig
+
+
+def defaults(args, **options):
+    """Fill the options of ``args`` left unset (None): ``name=(full run's value, --quick's value)``."""
+    for key, (full, quick) in options.items():
+        if getattr(args, key) is None:
+            setattr(args, key, quick if args.quick else full)
+    return args
 
 
 def machine() -> dict:
@@ -42,34 +63,28 @@ def machine() -> dict:
     }
 
 
-def _default(o):
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, Path):
-        return str(o)
-    raise TypeError(f"not JSON-serialisable: {type(o).__name__}")
+def write(res_dir, name: str, data: dict, markdown: str) -> tuple[Path, Path]:
+    """Write ``<name>.json`` (canonical JSON) and ``<name>.md`` to ``res_dir`` and print the Markdown."""
+    from studies import _common as C
 
-
-def write(name: str, data: dict, markdown: str) -> tuple[Path, Path]:
-    """Write ``<name>.json`` and ``<name>.md`` to the results folder (through a rename) and print the Markdown."""
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for suffix, text in ((".json", json.dumps(data, indent=2, sort_keys=True, default=_default) + "\n"),
-                         (".md", markdown)):
-        path = RESULTS / f"{name}{suffix}"
-        tmp = path.with_suffix(suffix + ".tmp")
-        tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, path)
-        paths.append(path)
+    paths = (C.write_json(Path(res_dir) / f"{name}.json", _plain_paths(data)),
+             C.atomic_write_text(Path(res_dir) / f"{name}.md", markdown))
     print(markdown)
-    return paths[0], paths[1]
+    return paths
 
 
-def figure_path(name: str) -> Path:
-    FIGURES.mkdir(parents=True, exist_ok=True)
-    return FIGURES / f"bench_{name}.png"
+def _plain_paths(value):
+    """``value`` with every Path replaced by its text (the JSON writer takes numbers, text and containers)."""
+    if isinstance(value, dict):
+        return {k: _plain_paths(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain_paths(v) for v in value]
+    return str(value) if isinstance(value, Path) else value
+
+
+def figure_path(fig_dir, name: str) -> Path:
+    """Where the figure of benchmark ``name`` goes: ``fig_dir/bench_<name>.png``."""
+    return Path(fig_dir) / f"bench_{name}.png"
 
 
 def table(columns, rows) -> str:

@@ -20,31 +20,29 @@ Accuracy: every tip is compared with a fine reference, prbcas on Mesh(64, 8) (it
 against a tight ``solve_ivp`` shooting solution, DOP853 rtol 1e-13, on a spread of loads); both
 contestants must be below 1e-8·S in tip position.
 
-Run: ``python studies/benchmarks/continuum_throughput.py`` → ``studies/results/benchmarks/
-continuum_throughput.{json,md}`` and ``figures/bench_continuum_throughput.png``.
+``--quick``: every 20th load (341), solve_bvp on 2 runs of 20 loads, one repeat, 6 shooting checks.
+
+Run: ``python -m studies.benchmarks.continuum_throughput [--quick] [--out DIR]`` →
+``studies/results/benchmarks/continuum_throughput.{json,md}`` and ``figures/bench_continuum_throughput.png``.
 """
 
 from __future__ import annotations
 
-import argparse
 import os
-import sys
 import tempfile
 import time
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
 from scipy.integrate import solve_bvp, solve_ivp
 from scipy.optimize import brentq
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import _bench  # noqa: E402
-
-import prbcas  # noqa: E402
-from prbcas.planar.collocation import Mesh, discretise  # noqa: E402
-from prbcas.planar.solvers import solvers_for  # noqa: E402
-from prbcas.planar.sweep import continuation_order  # noqa: E402
+import prbcas
+from prbcas.planar.collocation import Mesh, discretise
+from prbcas.planar.solvers import solvers_for
+from prbcas.planar.sweep import continuation_order
+from studies import _common as C
+from studies.benchmarks import _bench
 
 TIP_TARGET = 1e-8  # tip position accuracy required of both contestants, relative to S
 
@@ -137,19 +135,26 @@ def rootfinder_loop(beam, W_ordered):
 
 # -- the benchmark --------------------------------------------------------------------------------
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--blocks", type=int, default=10, help="solve_bvp subset: number of runs of consecutive loads")
-    ap.add_argument("--block-length", type=int, default=40, help="solve_bvp subset: loads per run")
-    ap.add_argument("--subset", action="store_true", help="run solve_bvp on a subset (--blocks × --block-length)")
+    ap = C.parser(__doc__, __spec__)
+    ap.add_argument("--blocks", type=int, help="solve_bvp subset: number of runs of consecutive loads (default 10; "
+                    "--quick 2)")
+    ap.add_argument("--block-length", type=int, help="solve_bvp subset: loads per run (default 40; --quick 20)")
+    ap.add_argument("--subset", action="store_true", help="run solve_bvp on a subset (--blocks × --block-length; "
+                    "always with --quick)")
     ap.add_argument("--tol", type=float, default=1e-8, help="solve_bvp tol")
-    ap.add_argument("--repeats", type=int, default=3, help="repeats of the prbcas timings (best is kept)")
+    ap.add_argument("--repeats", type=int, help="repeats of the prbcas timings, best kept (default 3; --quick 1)")
     args = ap.parse_args(argv)
+    _bench.defaults(args, blocks=(10, 2), block_length=(40, 20), repeats=(3, 1))
+    args.subset = args.subset or args.quick
+    res_dir, fig_dir = _bench.output_dirs(args)
     # a private, empty engine cache: the compile is measured, not loaded from an earlier run
     os.environ["PRBCAS_CACHE_DIR"] = tempfile.mkdtemp(prefix="prbcas_bench_cache_")
 
     beam = prbcas.Beam.ctr_inner_tube()
     S, EI, k0 = beam.length, float(beam.EI(0.0)), float(beam.curvature(0.0))
     loads = prbcas.LoadSet.polar(**_bench.CTR_LOADS)
+    if args.quick:
+        loads = loads.subset(np.arange(0, len(loads), 20))
     W = loads.wrenches
     N = len(loads)
     order = continuation_order(W)
@@ -160,7 +165,7 @@ def main(argv=None):
     ref = prbcas.solve_beams(prbcas.Beam.ctr_inner_tube(), loads, mesh=Mesh(64, 8), compiled=False)
     t_ref = time.perf_counter() - t0
     assert ref.success.all()
-    check = np.linspace(0, N - 1, 24).astype(int)
+    check = np.linspace(0, N - 1, 6 if args.quick else 24).astype(int)
     shoot = np.array([shooting_tip(W[q], EI, k0, S, float(ref.moment([0.0])[q, 0])) for q in check])
     ref_vs_shoot = float(np.abs(shoot[:, :2] - ref.tips[check, :2]).max() / S)
     print(f"reference Mesh(64, 8): {t_ref:.2f} s; vs shooting on {check.size} loads: {ref_vs_shoot:.2e}·S")
@@ -281,8 +286,8 @@ def main(argv=None):
             f"{vm_vs_c:.1e} rad at most.\n"
           + f"- Load average during the run: {data['machine']['load_average']} on {os.cpu_count()} cores "
             "(the ratios are measured side by side).\n")
-    _bench.write("continuum_throughput", data, md)
-    _figure(per, err_prb, err_bvp, bvp_secs, subset, args.tol)
+    _bench.write(res_dir, "continuum_throughput", data, md)
+    _figure(per, err_prb, err_bvp, bvp_secs, subset, args.tol, fig_dir)
 
 
 def _timed(fn):
@@ -291,7 +296,7 @@ def _timed(fn):
     return time.perf_counter() - t0
 
 
-def _figure(per, err_prb, err_bvp, bvp_secs, subset, tol):
+def _figure(per, err_prb, err_bvp, bvp_secs, subset, tol, fig_dir):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -321,8 +326,7 @@ def _figure(per, err_prb, err_bvp, bvp_secs, subset, tol):
     a2.set_ylim(1e-15, 1e-5)
     a2.legend(fontsize=8, loc="upper left", ncol=2)
     fig.tight_layout()
-    path = _bench.figure_path("continuum_throughput")
-    fig.savefig(path, dpi=120)
+    path = C.save_figure(fig, _bench.figure_path(fig_dir, "continuum_throughput"), dpi=120)
     print(f"figure: {path}")
 
 

@@ -5,25 +5,22 @@ Functions: the gradient with the load coefficients at an iterate, the assembly a
 factorisation of ∇²Π_h, a solve with the factors, and the final residual with the a-posteriori
 checks. Their operation counts are exact (CasADi's ``n_instructions``, trigonometric calls counted
 apart); how often each runs per load follows from the iteration counts of a real sweep (682 CTR
-loads of V-B, continuation order). The product is a machine-independent profile of one load;
-seconds on this machine are in ``round_two.md`` and ``work_precision.md``.
+loads of V-B, continuation order; ``--quick``: 69 loads). The product is a machine-independent
+profile of one load; seconds on this machine are in ``round_two.md`` and ``work_precision.md``.
 
-Run: ``python studies/benchmarks/engine_profile.py`` → ``studies/results/benchmarks/engine_profile.{json,md}``.
+Run: ``python -m studies.benchmarks.engine_profile [--quick] [--out DIR]`` →
+``studies/results/benchmarks/engine_profile.{json,md}``.
 """
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import casadi as ca
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import _bench  # noqa: E402
-
-import prbcas  # noqa: E402
-from prbcas.planar.collocation import Mesh, discretise  # noqa: E402
+import prbcas
+from prbcas.planar.collocation import Mesh, discretise
+from studies import _common as C
+from studies.benchmarks import _bench
 
 TRIG = {ca.OP_SIN, ca.OP_COS, ca.OP_TAN, ca.OP_ATAN2}
 
@@ -43,9 +40,11 @@ PARTS = {"gradient_curv": "gradient and load coefficients at an iterate",
 
 
 def main(argv=None):
+    args = C.parser(__doc__, __spec__).parse_args(argv)
+    res_dir, _ = _bench.output_dirs(args)
     beam = prbcas.Beam.ctr_inner_tube()
     loads = prbcas.LoadSet.polar(**_bench.CTR_LOADS)
-    sub = loads.subset(np.arange(0, len(loads), 10))
+    sub = loads.subset(np.arange(0, len(loads), 100 if args.quick else 10))
     data = {"machine": _bench.machine(), "meshes": {}}
     md = [f"### The compiled engine's operations per load ({len(sub)} CTR loads of V-B)\n"]
     for mesh in (Mesh(16, 5), Mesh(3, 5)):
@@ -86,7 +85,7 @@ def main(argv=None):
     md.append("\nOperations are CasADi SX instructions after common-subexpression elimination (inputs, outputs and "
               "constants not counted); the C compiler fuses each sine and cosine of one argument into one sincos call. "
               "The MX control flow around these Functions (if_else, mapaccum) adds copies of the state.\n")
-    _bench.write("engine_profile", data, "".join(md))
+    _bench.write(res_dir, "engine_profile", data, "".join(md))
 
 
 if __name__ == "__main__":

@@ -17,7 +17,10 @@ with :func:`prbcas.io.export.export_model`, and ``prb_jacobian`` (φ[n] → J, 3
 Each figure is the median over repeats. The machine is shared (2 cores, other jobs running), so
 treat the numbers as indicative; the ratios within one run are the point.
 
-Run: ``python studies/benchmarks/export_jacobian.py`` → ``studies/results/benchmarks/export_jacobian.md``.
+``--quick``: n = 10 only, 3 repeats of a tenth of the calls.
+
+Run: ``python -m studies.benchmarks.export_jacobian [--quick] [--out DIR]`` →
+``studies/results/benchmarks/export_jacobian.md``.
 """
 
 from __future__ import annotations
@@ -39,9 +42,9 @@ import numpy as np
 import prbcas
 from prbcas import Beam, PRBModel
 from prbcas.io.export import export_model
+from studies import _common as C
+from studies.benchmarks import _bench
 
-ROOT = Path(__file__).resolve().parent.parent
-OUT = ROOT / "results" / "benchmarks" / "export_jacobian.md"
 DOFS = (10, 30)
 REPEATS = 7
 
@@ -102,10 +105,10 @@ def _compiler() -> str:
     raise SystemExit("no C compiler found (cc, gcc or clang)")
 
 
-def _median_time(fn, calls: int) -> float:
-    """Median seconds per call of ``fn`` over REPEATS batches of ``calls``."""
+def _median_time(fn, calls: int, repeats: int = REPEATS) -> float:
+    """Median seconds per call of ``fn`` over ``repeats`` batches of ``calls``."""
     times = []
-    for _ in range(REPEATS):
+    for _ in range(repeats):
         t0 = time.perf_counter()
         for _ in range(calls):
             fn()
@@ -113,7 +116,8 @@ def _median_time(fn, calls: int) -> float:
     return statistics.median(times)
 
 
-def bench(n: int, work: Path, cc: str) -> dict:
+def bench(n: int, work: Path, cc: str, repeats: int = REPEATS, scale: float = 1.0) -> dict:
+    """Export the n-joint model into ``work`` and time ``prb_jacobian`` every way; ``scale`` scales the calls."""
     model = _model(n)
     out = work / f"n{n}"
     export_model(model, out)
@@ -121,8 +125,8 @@ def bench(n: int, work: Path, cc: str) -> dict:
     subprocess.run([cc, "-O2", "-std=c99", "-o", "bench", "bench.c", "prb_model.c", "-lm"], cwd=out, check=True)
     subprocess.run([cc, "-O2", "-fPIC", "-shared", "-o", "libprb.so", "prb_model.c", "-lm"], cwd=out, check=True)
 
-    calls_c = 200_000
-    lines = subprocess.run([str(out / "bench"), str(calls_c), str(REPEATS)], capture_output=True, text=True,
+    calls_c = int(200_000 * scale)
+    lines = subprocess.run([str(out / "bench"), str(calls_c), str(repeats)], capture_output=True, text=True,
                            check=True).stdout.split()
     c_loop_ns = statistics.median(float(v) for v in lines)
 
@@ -138,33 +142,36 @@ def bench(n: int, work: Path, cc: str) -> dict:
     f = lib.prb_jacobian
     assert f(arg, res, None, None, 0) == 0  # SZ_IW = SZ_W = 0 for this Function
     np.testing.assert_allclose(J.reshape(n, 3).T, model.jacobian(phi), rtol=0, atol=1e-12)
-    ctypes_us = _median_time(lambda: f(arg, res, None, None, 0), 20_000) * 1e6
+    ctypes_us = _median_time(lambda: f(arg, res, None, None, 0), int(20_000 * scale), repeats) * 1e6
 
     vm = ca.Function.load(str(out / "prb_jacobian.casadi"))
     np.testing.assert_allclose(np.asarray(vm(phi)), model.jacobian(phi), rtol=0, atol=1e-12)
-    vm_call_us = _median_time(lambda: vm(phi), 5_000) * 1e6
+    vm_call_us = _median_time(lambda: vm(phi), int(5_000 * scale), repeats) * 1e6
     batch = 10_000
     mapped = vm.map(batch, "serial")
     PHI = np.repeat(phi[:, None], batch, axis=1) + np.linspace(0, 1e-3, batch)[None, :]
-    vm_batch_us = _median_time(lambda: mapped(PHI), 1) * 1e6 / batch
+    vm_batch_us = _median_time(lambda: mapped(PHI), 1, repeats) * 1e6 / batch
     last = np.asarray(mapped(PHI))[:, -n:]  # the map stacks the 3×n results side by side
     np.testing.assert_allclose(last, model.jacobian(PHI[:, -1]), rtol=0, atol=1e-12)
     return {"n": n, "c_loop_ns": c_loop_ns, "ctypes_us": ctypes_us, "vm_call_us": vm_call_us,
             "vm_batch_us": vm_batch_us, "sx_ops": vm.n_instructions()}
 
 
-def main() -> None:
+def main(argv=None) -> None:
+    args = C.parser(__doc__, __spec__).parse_args(argv)
+    res_dir, _ = _bench.output_dirs(args)
+    dofs, repeats, scale = ((10,), 3, 0.1) if args.quick else (DOFS, REPEATS, 1.0)
     cc = _compiler()
     cc_version = subprocess.run([cc, "--version"], capture_output=True, text=True).stdout.splitlines()[0]
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     with tempfile.TemporaryDirectory(prefix="prbcas-bench-") as tmp:
-        rows = [bench(n, Path(tmp), cc) for n in DOFS]
+        rows = [bench(n, Path(tmp), cc, repeats, scale) for n in dofs]
     lines = [
         "# Exported PRB Jacobian: compiled C against the CasADi virtual machine",
         "",
         "Time per evaluation of `prb_jacobian` (φ[n] → J, 3×n) exported by `prbcas export`, measured in one "
-        "run by `python studies/benchmarks/export_jacobian.py` (median of "
-        f"{REPEATS} repeats). See the script's docstring for what each column times.",
+        "run by `python -m studies.benchmarks.export_jacobian` (median of "
+        f"{repeats} repeats). See the script's docstring for what each column times.",
         "",
         "| n | SX instructions | C, timing loop (ns) | C via ctypes from Python (µs) | CasADi VM, Python call (µs) "
         "| CasADi VM, batched map (µs) | VM batched / C loop |",
@@ -187,10 +194,9 @@ def main() -> None:
         "from C). The C cost is dominated by the n sines and n cosines of the chain angles.",
         "",
     ]
-    OUT.parent.mkdir(parents=True, exist_ok=True)
-    OUT.write_text("\n".join(lines))
+    out = C.atomic_write_text(res_dir / "export_jacobian.md", "\n".join(lines))
     print("\n".join(lines))
-    print(f"wrote {OUT}", file=sys.stderr)
+    print(f"wrote {out}", file=sys.stderr)
 
 
 if __name__ == "__main__":

@@ -14,7 +14,7 @@ point observations (σ = 0.02 mm):
 Medians over repeats. The machine is shared (2 cores, other jobs), so the ratios within the run are
 the point, not the absolute numbers.
 
-Run: ``python studies/benchmarks/force_estimation.py [--quick]`` →
+Run: ``python -m studies.benchmarks.force_estimation [--quick] [--out DIR]`` →
 ``studies/results/benchmarks/force_estimation.{json,md}``.
 """
 
@@ -23,19 +23,16 @@ from __future__ import annotations
 import shutil
 import statistics
 import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-import _bench as B  # noqa: E402
-
-import prbcas  # noqa: E402
-from prbcas.estimation import PRBEstimator, estimate_wrench_from_shape, export_estimator  # noqa: E402
+import prbcas
+from prbcas.estimation import PRBEstimator, estimate_wrench_from_shape, export_estimator
+from studies import _common as C
+from studies.benchmarks import _bench as B
 
 W = np.array([0.003, -0.005, 0.1])
 SIGMA = 0.02
@@ -85,7 +82,10 @@ def _median_time(fn, repeats):
     return statistics.median(times)
 
 
-def main(quick: bool = False) -> dict:
+def main(argv=None) -> dict:
+    args = C.parser(__doc__, __spec__).parse_args(argv)
+    quick = args.quick
+    res_dir, _ = B.output_dirs(args)
     beam = prbcas.Beam.ctr_inner_tube()
     sol = prbcas.solve_beam(beam, W)
     rng = np.random.default_rng(1)
@@ -147,9 +147,9 @@ def main(quick: bool = False) -> dict:
           "'Python' for the PRB includes its delta-method covariance; the VM and C columns run the frozen "
           "estimator (wrench only): the closed-form inverse kinematics of Eq. (10) when the markers sit at the "
           "segment ends, otherwise 8 unrolled Gauss-Newton iterations of the chain fit; then the wrench.\n")
-    B.write("force_estimation", data, md)
+    B.write(res_dir, "force_estimation", data, md)
     return data
 
 
 if __name__ == "__main__":
-    main(quick="--quick" in sys.argv)
+    main()

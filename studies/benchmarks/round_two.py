@@ -2,160 +2,44 @@
 
 The previous code is the package at ``--baseline`` (a git revision, default the commit the round
 started from), extracted with ``git archive`` into a temporary folder. Each measurement runs in a
-fresh Python process (``--worker NAME``) with ``PYTHONPATH`` at either package, on the same loads,
-one after the other, so that both see the same machine load:
+fresh Python process (:mod:`studies.benchmarks._round_two_workers`) with ``PYTHONPATH`` at either
+package, on the same loads, one after the other, so that both see the same machine load:
 
 * **chain**: the CTR inner tube under the 6820 loads of V-B (``solve_beams``), then ``fit_prb``
   and ``evaluate`` at n = 100; stiffness, Eq. (16) errors and every chain tip are kept for the
   accuracy check;
-* **table**: Table IV + V cold (``table_iv_v.py --once``: import, continuum, fits n = 3, 4, 10,
+* **table**: Table IV + V cold (``table_iv_v --once``: import, continuum, fits n = 3, 4, 10,
   15, 20, all errors), stiffness and errors kept;
 * **mesh K**: one ``solve_beam`` on ``Mesh(K, 5)``: wall time and peak resident memory of the process;
 * **continuum**: 682 CTR loads (every 10th of V-B, continuation order) through ``solve_beams``
   (VM and compiled, best of 5) against SciPy ``solve_bvp`` (tol 1e-8, warm-started along the same
   order), with a cProfile split of the prbcas call.
 
+``--quick``: one round, one repeat, Mesh(50, 5) only.
+
 Accuracy: the new results must agree with the previous ones to 1e-10 relative (tips, stiffness,
-errors). Run: ``python studies/benchmarks/round_two.py`` → ``studies/results/benchmarks/
-round_two.{json,md}`` and ``figures/bench_round_two.png``.
+errors). Run: ``python -m studies.benchmarks.round_two [--quick] [--out DIR]`` →
+``studies/results/benchmarks/round_two.{json,md}`` and ``figures/bench_round_two.png``.
 """
 
 from __future__ import annotations
 
-import argparse
-import cProfile
-import dataclasses
 import json
 import os
-import pstats
-import resource
 import subprocess
 import sys
 import tarfile
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import _bench  # noqa: E402
+from studies import _common as C
+from studies.benchmarks import _bench
+from studies.benchmarks._round_two_workers import relative_difference as _rel
 
 BASELINE = "52932b6"  # the commit issue 20's round started from
 REL_TOL = 1e-10
-
-
-def _peak_mb() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-
-
-def _best(fn, repeats):
-    best, out = np.inf, None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
-
-
-# -- workers (run in a fresh process, against whichever prbcas is on PYTHONPATH) -----------------
-def worker_chain(out: Path, repeats: int):
-    import prbcas
-
-    beam = prbcas.Beam.ctr_inner_tube()
-    loads = prbcas.LoadSet.polar(**_bench.CTR_LOADS)
-    prbcas.solve_beams(beam, loads, compiled=False)
-    t_c, sol = _best(lambda: prbcas.solve_beams(beam, loads, compiled=False), repeats)
-    t_fit, model = _best(lambda: prbcas.fit_prb(beam, dof=100, solution=sol), repeats)
-    t_eval, err = _best(lambda: prbcas.evaluate(model, beam, solution=sol, details=True), max(1, repeats - 1))
-    pl = err["per_load"]
-    keys = ("e_x", "e_y", "e_theta", "e_fx", "e_fy", "e_m")
-    errors = np.array([err[k] for k in keys])
-    np.savez(out, stiffness=model.stiffness, tips=sol.tips, prb_tip=pl["prb_tip"], ok=pl["equilibrium_ok"],
-             errors=errors, Z=sol.Z)
-    # The conditioning of the n = 100 errors: how far they move when the continuum solutions move by
-    # ulps (random signs, seeded), measured the same way as the new-against-previous comparison.
-    floor = {}
-    for ulps in (1, 8):
-        moves = []
-        for seed in range(3):
-            flip = np.random.default_rng(100 * ulps + seed).choice([-1.0, 1.0], sol.Z.shape)
-            moved = dataclasses.replace(sol, Z=sol.Z * (1 + ulps * np.finfo(float).eps * flip))
-            e2 = prbcas.evaluate(prbcas.fit_prb(beam, dof=100, solution=moved), beam, solution=moved)
-            moves.append(_rel(np.array([e2[k] for k in keys]), errors))
-        floor[f"{ulps}_ulp"] = moves
-    return {"continuum_s": t_c, "fit_n100_s": t_fit, "evaluate_n100_s": t_eval, "errors_moved_by_ulps": floor,
-            "n_failed_equilibrium": int(err["n_failed_equilibrium"]), "prbcas": prbcas.__file__}
-
-
-def worker_mesh(out: Path, K: int):
-    import prbcas
-    from prbcas.planar.collocation import Mesh
-
-    beam = prbcas.Beam.ctr_inner_tube()
-    t0 = time.perf_counter()
-    sol = prbcas.solve_beam(beam, [0.005, 0.003, 0.1], mesh=Mesh(K, 5))
-    t = time.perf_counter() - t0
-    np.savez(out, tip=sol.tip)
-    return {"K": K, "seconds": t, "peak_rss_MB": _peak_mb(), "success": bool(sol.success)}
-
-
-def worker_continuum(out: Path, repeats: int, with_bvp: bool):
-    from continuum_throughput import run_solve_bvp
-
-    import prbcas
-    from prbcas.planar.sweep import continuation_order
-
-    os.environ["PRBCAS_CACHE_DIR"] = tempfile.mkdtemp(prefix="prbcas_round_two_")  # compile measured apart
-    beam = prbcas.Beam.ctr_inner_tube()
-    loads = prbcas.LoadSet.polar(**_bench.CTR_LOADS)
-    sub = loads.subset(np.arange(0, len(loads), 10))
-    W = sub.wrenches
-    order = continuation_order(W)
-    prbcas.solve_beams(beam, sub, compiled=False)
-    t_vm, sol = _best(lambda: prbcas.solve_beams(beam, sub, compiled=False), repeats)
-    t0 = time.perf_counter()
-    prbcas.solve_beams(beam, sub, compiled=True)
-    t_compile = time.perf_counter() - t0
-    t_cc, sol_c = _best(lambda: prbcas.solve_beams(beam, sub, compiled=True), repeats)
-    res = {"n_loads": len(sub), "vm_s": t_vm, "compiled_s": t_cc, "first_compiled_call_s": t_compile,
-           "iterations_mean": float(sol.iterations.mean()), "failed": int(sol.n_failed),
-           "vm_vs_compiled_max_dz": float(np.abs(sol.Z - sol_c.Z).max())}
-    prof = cProfile.Profile()
-    prof.enable()
-    for _ in range(repeats):
-        prbcas.solve_beams(beam, sub, compiled=True)
-    prof.disable()
-    res["profile"] = _split(prof, repeats * len(sub))
-    if with_bvp:
-        S, EI, k0 = beam.length, float(beam.EI(0.0)), float(beam.curvature(0.0))
-        t0 = time.perf_counter()
-        tips, secs, _, ok = run_solve_bvp(W[order], EI, k0, S, 1e-8)
-        res["solve_bvp_s"] = time.perf_counter() - t0
-        res["solve_bvp_failed"] = int((~ok).sum())
-        res["solve_bvp_tip_vs_prbcas_over_S"] = float(np.abs(tips[:, :2] - sol.tips[order, :2]).max() / S)
-    np.savez(out, tips=sol.tips)
-    return res
-
-
-def _split(prof, n_loads) -> dict:
-    """Per-load microseconds by part of the solve_beams call (cProfile cumulative times)."""
-    parts = {"engine (CasADi Function calls; the new engine includes the checks' compression and gap)":
-             lambda f, n: "Function_call" in n or (n == "_evaluate" and "newton" in f),
-             "acceptance (Solvers.accepted)": lambda f, n: n == "accepted" and "solvers.py" in f,
-             "stability check (Collocation.unstable)": lambda f, n: n == "unstable" and "collocation.py" in f,
-             "resolution check (Collocation.resolution_gap)": lambda f, n: n == "resolution_gap" and "collocation" in f,
-             "DM → NumPy conversions (DM.full)": lambda f, n: n == "full" and "casadi" in f}
-    stats = pstats.Stats(prof).stats
-    total = max(row[3] for (f, _, n), row in stats.items() if n == "solve_beams")
-    out = {label: 1e6 * sum(row[3] for (f, _, n), row in stats.items() if test(f, n)) / n_loads
-           for label, test in parts.items()}
-    out["rest (Python: ordering, chunking, bookkeeping)"] = 1e6 * total / n_loads - sum(out.values())
-    out["total solve_beams"] = 1e6 * total / n_loads
-    return out
-
-
-WORKERS = {"chain": worker_chain, "mesh": worker_mesh, "continuum": worker_continuum}
 
 
 # -- driver --------------------------------------------------------------------------------------
@@ -168,9 +52,16 @@ def _extract(rev: str) -> Path:
     return tmp
 
 
+def _env(pkg: Path, **extra) -> dict:
+    """The environment of a fresh process of ``pkg``'s prbcas: ``pkg`` first on the path, then this
+    checkout (for ``studies``); run it with ``cwd=pkg``, so that the working folder shadows nothing."""
+    return dict(os.environ, PYTHONPATH=os.pathsep.join([str(pkg), str(_bench.REPO)]), OMP_NUM_THREADS="1", **extra)
+
+
 def _run(pkg: Path, args: list[str], timeout=1800) -> dict:
-    env = dict(os.environ, PYTHONPATH=str(pkg), OMP_NUM_THREADS="1")
-    out = subprocess.run([sys.executable, __file__, *args], capture_output=True, text=True, env=env, timeout=timeout)
+    """One worker of :mod:`studies.benchmarks._round_two_workers` against ``pkg``: its JSON line."""
+    out = subprocess.run([sys.executable, "-m", "studies.benchmarks._round_two_workers", *args], capture_output=True,
+                         text=True, env=_env(pkg), cwd=pkg, timeout=timeout)
     if out.returncode != 0:
         raise RuntimeError(f"worker {args} failed:\n{out.stderr[-3000:]}")
     return json.loads(out.stdout.strip().splitlines()[-1])
@@ -184,7 +75,7 @@ def _continuum_rows(new_pkg: Path, base_pkg: Path, tmp: Path, repeats: int, roun
     runs = {"new": [], "baseline": []}
     for r in range(rounds):
         for tag, pkg in (("new", new_pkg), ("baseline", base_pkg)):
-            res = _run(pkg, ["--worker", "continuum", "--out", str(tmp / f"cont_{tag}.npz"),
+            res = _run(pkg, ["continuum", "--out", str(tmp / f"cont_{tag}.npz"),
                              "--repeats", str(repeats)] + (["--bvp"] if tag == "new" and r == 0 else []))
             print(tag, "continuum", {k: v for k, v in res.items() if k != "profile"}, flush=True)
             runs[tag].append(res)
@@ -208,11 +99,11 @@ def _table(pkg: Path, dump: Path, repeats: int, cache: Path) -> dict:
     (the continuum then runs in CasADi's virtual machine, as on a first run), or one where a
     previous run left the compiled engine (the default policy then loads and uses it).
     """
-    env = dict(os.environ, PYTHONPATH=str(pkg), OMP_NUM_THREADS="1", PRBCAS_CACHE_DIR=str(cache))
     runs = []
     for _ in range(repeats):
-        out = subprocess.run([sys.executable, str(_bench.BENCH / "table_iv_v.py"), "--once", "--dump", str(dump)],
-                             capture_output=True, text=True, env=env, check=True, timeout=1800)
+        out = subprocess.run([sys.executable, "-m", "studies.benchmarks.table_iv_v", "--once", "--dump", str(dump)],
+                             capture_output=True, text=True, env=_env(pkg, PRBCAS_CACHE_DIR=str(cache)), cwd=pkg,
+                             check=True, timeout=1800)
         runs.append(json.loads(out.stdout.strip().splitlines()[-1])["stages"])
     runs.sort(key=lambda r: r["total_including_import"])
     median = dict(runs[len(runs) // 2])
@@ -220,55 +111,12 @@ def _table(pkg: Path, dump: Path, repeats: int, cache: Path) -> dict:
     return median
 
 
-def _rel(a, b) -> float:
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    return float(np.nanmax(np.abs(a - b)) / max(np.nanmax(np.abs(b)), 1e-300))
-
-
-def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--baseline", default=BASELINE, help="git revision of the previous code")
-    ap.add_argument("--worker", help=argparse.SUPPRESS)
-    ap.add_argument("--out", help=argparse.SUPPRESS)
-    ap.add_argument("--K", type=int, default=16, help=argparse.SUPPRESS)
-    ap.add_argument("--bvp", action="store_true", help=argparse.SUPPRESS)
-    ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--only-continuum", action="store_true", help="re-measure the continuum row only")
-    ap.add_argument("--replot", action="store_true", help="redraw the figure and table from the last results (JSON)")
-    ap.add_argument("--baseline-meshes", default="50,100,200", help="meshes K for the previous code (it is O(K²))")
-    ap.add_argument("--meshes", default="50,100,200,800,3000", help="meshes K for the new code")
-    args = ap.parse_args(argv)
-    if args.worker:
-        fn = WORKERS[args.worker]
-        kw = {"chain": dict(repeats=args.repeats), "mesh": dict(K=args.K),
-              "continuum": dict(repeats=max(args.repeats, 5), with_bvp=args.bvp)}[args.worker]
-        print(json.dumps(fn(Path(args.out), **kw)))
-        return
-
-    if args.replot:
-        data = json.loads((_bench.RESULTS / "round_two.json").read_text(encoding="utf-8"))
-        data["meshes"]["tip_rel"] = {int(k): v for k, v in data["meshes"]["tip_rel"].items()}
-        _bench.write("round_two", data, _markdown(data))
-        _figure(data)
-        return
-    new_pkg, base_pkg = _bench.REPO, _extract(args.baseline)
-    tmp = Path(tempfile.mkdtemp(prefix="prbcas_round_two_out_"))
-    print(f"baseline {args.baseline} in {base_pkg}; machine {_bench.machine()}", flush=True)
-    if args.only_continuum:  # re-measure that row only, keep the others of the last run
-        data = json.loads((_bench.RESULTS / "round_two.json").read_text(encoding="utf-8"))
-        data["meshes"]["tip_rel"] = {int(k): v for k, v in data["meshes"]["tip_rel"].items()}
-        data["continuum_682"] = _continuum_rows(new_pkg, base_pkg, tmp, args.repeats)
-        data["machine_continuum_682"] = _bench.machine()
-        _bench.write("round_two", data, _markdown(data))
-        _figure(data)
-        return
-    data = {"machine": _bench.machine(), "baseline": args.baseline}
-    data["continuum_682"] = _continuum_rows(new_pkg, base_pkg, tmp, args.repeats)
-
+def _chain_rows(new_pkg: Path, base_pkg: Path, tmp: Path, repeats: int) -> dict:
+    """The n = 100 chain row: timings of both codes and the new-against-previous differences."""
     chain = {}
     for tag, pkg in (("new", new_pkg), ("baseline", base_pkg)):
-        chain[tag] = _run(pkg, ["--worker", "chain", "--out", str(tmp / f"chain_{tag}.npz"), "--repeats",
-                                str(args.repeats if tag == "new" else 1)])
+        chain[tag] = _run(pkg, ["chain", "--out", str(tmp / f"chain_{tag}.npz"), "--repeats",
+                                str(repeats if tag == "new" else 1)])
         print(tag, "chain", chain[tag], flush=True)
     a, b = np.load(tmp / "chain_new.npz"), np.load(tmp / "chain_baseline.npz")
     chain["stiffness_rel"], chain["errors_rel"] = _rel(a["stiffness"], b["stiffness"]), _rel(a["errors"], b["errors"])
@@ -276,39 +124,84 @@ def main(argv=None):
     chain["Z_max_abs_diff"] = float(np.abs(a["Z"] - b["Z"]).max())  # rad: the continuum solutions themselves
     chain["Z_max_ulps"] = float((np.abs(a["Z"] - b["Z"]) / np.spacing(np.abs(b["Z"]).max())).max())
     chain["same_equilibrium_ok"] = bool(np.array_equal(a["ok"], b["ok"]))
-    data["chain_n100"] = chain
+    return chain
 
+
+def _table_rows(new_pkg: Path, base_pkg: Path, tmp: Path, repeats: int) -> tuple[dict, dict]:
+    """Table IV + V cold in both codes, with an empty engine cache and with the compiled engine cached."""
     table, cached = {}, {}
     for tag, pkg in (("new", new_pkg), ("baseline", base_pkg)):
         empty = Path(tempfile.mkdtemp(prefix=f"prbcas_cache_{tag}_"))
-        table[tag] = _table(pkg, tmp / f"table_{tag}.npz", args.repeats, empty)
+        table[tag] = _table(pkg, tmp / f"table_{tag}.npz", repeats, empty)
         print(tag, "table", table[tag]["total_including_import"], flush=True)
         warm = Path(tempfile.mkdtemp(prefix=f"prbcas_cache_warm_{tag}_"))
-        subprocess.run([sys.executable, str(_bench.BENCH / "table_iv_v.py"), "--once"], check=True, timeout=1800,
-                       capture_output=True, env=dict(os.environ, PYTHONPATH=str(pkg), PRBCAS_CACHE_DIR=str(warm),
-                                                     PRBCAS_COMPILE="1"))  # leaves the compiled engine
-        cached[tag] = _table(pkg, tmp / f"table_cached_{tag}.npz", args.repeats, warm)
+        subprocess.run([sys.executable, "-m", "studies.benchmarks.table_iv_v", "--once"], check=True, timeout=1800,
+                       capture_output=True, cwd=pkg,
+                       env=_env(pkg, PRBCAS_CACHE_DIR=str(warm), PRBCAS_COMPILE="1"))  # leaves the compiled engine
+        cached[tag] = _table(pkg, tmp / f"table_cached_{tag}.npz", repeats, warm)
         print(tag, "table, compiled engine cached", cached[tag]["total_including_import"], flush=True)
     a, b = np.load(tmp / "table_new.npz"), np.load(tmp / "table_baseline.npz")
     table["stiffness_rel"], table["errors_rel"] = _rel(a["stiffness"], b["stiffness"]), _rel(a["errors"], b["errors"])
     c = np.load(tmp / "table_cached_new.npz")
     cached["stiffness_rel_vs_vm"] = _rel(c["stiffness"], a["stiffness"])
-    data["table_iv_v"], data["table_iv_v_cached"] = table, cached
+    return table, cached
 
+
+def _mesh_rows(new_pkg: Path, base_pkg: Path, tmp: Path, new_meshes: str, base_meshes: str) -> dict:
+    """One solve_beam per mesh K in fresh processes of both codes: time, peak memory, tip difference."""
     meshes = {"new": [], "baseline": []}
-    for tag, pkg, Ks in (("new", new_pkg, args.meshes), ("baseline", base_pkg, args.baseline_meshes)):
+    for tag, pkg, Ks in (("new", new_pkg, new_meshes), ("baseline", base_pkg, base_meshes)):
         for K in (int(k) for k in Ks.split(",") if k):
-            r = _run(pkg, ["--worker", "mesh", "--K", str(K), "--out", str(tmp / f"mesh_{tag}_{K}.npz")])
+            r = _run(pkg, ["mesh", "--K", str(K), "--out", str(tmp / f"mesh_{tag}_{K}.npz")])
             meshes[tag].append(r)
             print(tag, "mesh", r, flush=True)
     common = sorted({r["K"] for r in meshes["new"]} & {r["K"] for r in meshes["baseline"]})
     meshes["tip_rel"] = {K: _rel(np.load(tmp / f"mesh_new_{K}.npz")["tip"],
                                  np.load(tmp / f"mesh_baseline_{K}.npz")["tip"]) for K in common}
-    data["meshes"] = meshes
+    return meshes
 
-    md = _markdown(data)
-    _bench.write("round_two", data, md)
-    _figure(data)
+
+def _last(res_dir: Path) -> dict:
+    """The results of the last run (``round_two.json`` in ``res_dir``), mesh keys back to ints."""
+    data = json.loads((res_dir / "round_two.json").read_text(encoding="utf-8"))
+    data["meshes"]["tip_rel"] = {int(k): v for k, v in data["meshes"]["tip_rel"].items()}
+    return data
+
+
+def main(argv=None):
+    ap = C.parser(__doc__, __spec__)
+    ap.add_argument("--baseline", default=BASELINE, help="git revision of the previous code")
+    ap.add_argument("--repeats", type=int, help="repeats per measurement (default 3; --quick 1)")
+    ap.add_argument("--rounds", type=int, help="alternating rounds of the continuum row (default 7; --quick 1)")
+    ap.add_argument("--only-continuum", action="store_true", help="re-measure the continuum row only")
+    ap.add_argument("--replot", action="store_true", help="redraw the figure and table from the last results (JSON)")
+    ap.add_argument("--baseline-meshes", help="meshes K for the previous code, it is O(K²) (default 50,100,200; "
+                    "--quick 50)")
+    ap.add_argument("--meshes", help="meshes K for the new code (default 50,100,200,800,3000; --quick 50)")
+    args = ap.parse_args(argv)
+    _bench.defaults(args, repeats=(3, 1), rounds=(7, 1), baseline_meshes=("50,100,200", "50"),
+                    meshes=("50,100,200,800,3000", "50"))
+    res_dir, fig_dir = _bench.output_dirs(args)
+    if args.replot:
+        data = _last(res_dir)
+        _bench.write(res_dir, "round_two", data, _markdown(data))
+        _figure(data, fig_dir)
+        return
+    new_pkg, base_pkg = _bench.REPO, _extract(args.baseline)
+    tmp = Path(tempfile.mkdtemp(prefix="prbcas_round_two_out_"))
+    print(f"baseline {args.baseline} in {base_pkg}; machine {_bench.machine()}", flush=True)
+    if args.only_continuum:  # re-measure that row only, keep the others of the last run
+        data = _last(res_dir)
+        data["continuum_682"] = _continuum_rows(new_pkg, base_pkg, tmp, args.repeats, args.rounds)
+        data["machine_continuum_682"] = _bench.machine()
+    else:
+        data = {"machine": _bench.machine(), "baseline": args.baseline}
+        data["continuum_682"] = _continuum_rows(new_pkg, base_pkg, tmp, args.repeats, args.rounds)
+        data["chain_n100"] = _chain_rows(new_pkg, base_pkg, tmp, args.repeats)
+        data["table_iv_v"], data["table_iv_v_cached"] = _table_rows(new_pkg, base_pkg, tmp, args.repeats)
+        data["meshes"] = _mesh_rows(new_pkg, base_pkg, tmp, args.meshes, args.baseline_meshes)
+    _bench.write(res_dir, "round_two", data, _markdown(data))
+    _figure(data, fig_dir)
 
 
 def _markdown(d) -> str:
@@ -369,7 +262,7 @@ def _markdown(d) -> str:
     return md
 
 
-def _figure(d):
+def _figure(d, fig_dir):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -399,8 +292,7 @@ def _figure(d):
     a2.grid(True, which="both", alpha=0.3)
     a2.legend(fontsize=8, loc="center left")
     fig.tight_layout()
-    path = _bench.figure_path("round_two")
-    fig.savefig(path, dpi=120)
+    path = C.save_figure(fig, _bench.figure_path(fig_dir, "round_two"), dpi=120)
     print(f"figure: {path}")
 
 

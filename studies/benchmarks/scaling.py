@@ -10,24 +10,22 @@ m ∈ [0, 200] mN·mm) with N = 100 … 100 000 loads:
 * against n: ``fit_prb`` and ``evaluate`` for n = 3 … 100 from one precomputed solution of the 6820
   loads of Table IV/V (``--n-loads`` to use every k-th load instead).
 
-Run: ``python studies/benchmarks/scaling.py`` → ``studies/results/benchmarks/scaling.{json,md}`` and
-``figures/bench_scaling.png``.
+``--quick``: N up to 1000, n up to 10, the scan over n on 682 loads.
+
+Run: ``python -m studies.benchmarks.scaling [--quick] [--out DIR]`` →
+``studies/results/benchmarks/scaling.{json,md}`` and ``figures/bench_scaling.png``.
 """
 
 from __future__ import annotations
 
-import argparse
 import resource
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import _bench  # noqa: E402
-
-import prbcas  # noqa: E402
+import prbcas
+from studies import _common as C
+from studies.benchmarks import _bench
 
 #: (f count, ψ count, m count) of the polar grids: N = product.
 GRIDS = ((4, 5, 5), (5, 10, 6), (10, 10, 10), (10, 30, 10), (20, 25, 20), (25, 40, 30), (40, 50, 50))
@@ -48,11 +46,15 @@ def _time(fn, repeats):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--max-loads", type=int, default=100000, help="largest N")
-    ap.add_argument("--n-loads", type=int, default=6820, help="loads for the scan over n (every k-th of 6820)")
+    ap = C.parser(__doc__, __spec__)
+    ap.add_argument("--max-loads", type=int, help="largest N (default 100000; --quick 1000)")
+    ap.add_argument("--n-loads", type=int, help="loads for the scan over n, every k-th of 6820 (default 6820; "
+                    "--quick 682)")
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args(argv)
+    res_dir, fig_dir = _bench.output_dirs(args)
+    _bench.defaults(args, max_loads=(100000, 1000), n_loads=(6820, 682))
+    dofs = tuple(n for n in DOFS if n <= 10) if args.quick else DOFS
 
     beam = prbcas.Beam.ctr_inner_tube()
     prbcas.solve_beams(beam, prbcas.LoadSet.polar(f=(0, 0.0075, 3), psi=(0, 6, 3), m=(0, 0.2, 3)), compiled=True)
@@ -95,7 +97,7 @@ def main(argv=None):
     loads = loads.subset(np.arange(0, len(loads), step))
     sol = prbcas.solve_beams(beam, loads)
     rows_n = []
-    for n in DOFS:
+    for n in dofs:
         t0 = time.perf_counter()
         model = prbcas.fit_prb(beam, dof=n, solution=sol)
         t_fit = time.perf_counter() - t0
@@ -134,8 +136,8 @@ def main(argv=None):
           + f"\n\nMachine: {_bench.machine()} (the load average says how busy it was).\n")
     data = {"machine": _bench.machine(), "against_N": rows_N, "against_n": rows_n, "slopes_N": slopes,
             "slopes_n": slopes_n, "pool_startup_s": t_pool, "n_loads_for_n_scan": len(loads)}
-    _bench.write("scaling", data, md)
-    _figure(rows_N, rows_n, args.workers, len(loads))
+    _bench.write(res_dir, "scaling", data, md)
+    _figure(rows_N, rows_n, args.workers, len(loads), fig_dir)
 
 
 def _warm(_):
@@ -145,7 +147,7 @@ def _warm(_):
     return True
 
 
-def _figure(rows_N, rows_n, workers, n_loads):
+def _figure(rows_N, rows_n, workers, n_loads, fig_dir):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -177,8 +179,7 @@ def _figure(rows_N, rows_n, workers, n_loads):
     a2.grid(True, which="both", alpha=0.3)
     a2.legend(fontsize=8)
     fig.tight_layout()
-    path = _bench.figure_path("scaling")
-    fig.savefig(path, dpi=120)
+    path = C.save_figure(fig, _bench.figure_path(fig_dir, "scaling"), dpi=120)
     print(f"figure: {path}")
 
 

@@ -1,9 +1,10 @@
 """Per-load solve time of Newton (the batch engine) and IPOPT on the CTR inner tube (issue 2).
 
 Both solvers go through ``prbcas.solve_beams`` on the same loads (every tenth load of the V-B grid
-of 6820, in the same run), after one warm-up call that builds the CasADi Functions.
+of 6820, in the same run; ``--quick``: every hundredth), after one warm-up call that builds the
+CasADi Functions. The timings are printed; nothing is written.
 
-    python studies/benchmarks/solver_per_load.py
+    python -m studies.benchmarks.solver_per_load [--quick]
 """
 
 import time
@@ -11,9 +12,12 @@ import time
 import numpy as np
 
 import prbcas
+from studies import _common as C
 
 
-def main(step: int = 10) -> dict:
+def main(argv=None) -> dict:
+    args = C.parser(__doc__, __spec__).parse_args(argv)
+    step = 100 if args.quick else 10
     beam = prbcas.Beam.ctr_inner_tube()
     loads = prbcas.LoadSet.polar(f=(0, 0.0075, 11), psi=(0, 2 * np.pi, 31), m=(0, 0.2, 20))
     sub = loads.subset(np.arange(0, len(loads), step))

@@ -13,34 +13,29 @@ the same continuation order (:func:`prbcas.spatial.solve.continuation_order`):
 * **prbcas IPOPT per load** (``solve_rod(..., solver="ipopt")`` from the unloaded shape) on every
   ``--ipopt-stride``-th load;
 * **SciPy shooting** (``solve_ivp`` DOP853, rtol 1e-10, atol 1e-12, + ``scipy.optimize.root``
-  'hybr' on m(0), warm-started from the previous load's m(0)), ``tests/spatial_references.py``.
+  'hybr' on m(0), warm-started from the previous load's m(0)), :mod:`studies.benchmarks._shooting`.
 
 Cross-check: the largest tip-position difference between prbcas and shooting over all loads, and
-between the Newton and IPOPT tips.
+between the Newton and IPOPT tips. ``--quick``: 6 directions (49 loads), one repeat, IPOPT on every
+20th load and shooting on every 5th.
 
-Run: ``python studies/benchmarks/spatial_throughput.py [--directions 14] [--shooting-stride 1]`` →
-``studies/results/benchmarks/spatial_throughput.{json,md}``.
+Run: ``python -m studies.benchmarks.spatial_throughput [--quick] [--out DIR] [--directions 14]
+[--shooting-stride 1]`` → ``studies/results/benchmarks/spatial_throughput.{json,md}``.
 """
 
 from __future__ import annotations
 
-import argparse
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))
-sys.path.insert(0, str(HERE.parent.parent / "tests"))
-import _bench  # noqa: E402
-from spatial_references import shoot  # noqa: E402
-
-from prbcas.spatial import Rod, RodOptions, SpatialLoadSet, solve_rod, solve_rods  # noqa: E402
-from prbcas.spatial.collocation import discretise_rod  # noqa: E402
-from prbcas.spatial.solve import continuation_order, secant_factor  # noqa: E402
-from prbcas.spatial.solvers import solvers_for  # noqa: E402
+from prbcas.spatial import Rod, RodOptions, SpatialLoadSet, solve_rod, solve_rods
+from prbcas.spatial.collocation import discretise_rod
+from prbcas.spatial.solve import continuation_order, secant_factor
+from prbcas.spatial.solvers import solvers_for
+from studies import _common as C
+from studies.benchmarks import _bench
+from studies.benchmarks._shooting import shoot
 
 
 def run_shooting(rod, W):
@@ -101,12 +96,15 @@ def start_residuals(rod, loads, sol):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--directions", type=int, default=14, help="force directions of the load set")
-    ap.add_argument("--ipopt-stride", type=int, default=10, help="IPOPT on every k-th load")
-    ap.add_argument("--shooting-stride", type=int, default=1, help="SciPy shooting on every k-th load")
-    ap.add_argument("--repeats", type=int, default=2, help="interleaved repeats of the Newton sweeps (best kept)")
+    ap = C.parser(__doc__, __spec__)
+    ap.add_argument("--directions", type=int, help="force directions of the load set (default 14; --quick 6)")
+    ap.add_argument("--ipopt-stride", type=int, help="IPOPT on every k-th load (default 10; --quick 20)")
+    ap.add_argument("--shooting-stride", type=int, help="SciPy shooting on every k-th load (default 1; --quick 5)")
+    ap.add_argument("--repeats", type=int, help="interleaved repeats of the Newton sweeps, best kept (default 2; "
+                    "--quick 1)")
     args = ap.parse_args(argv)
+    _bench.defaults(args, directions=(14, 6), ipopt_stride=(10, 20), shooting_stride=(1, 5), repeats=(2, 1))
+    res_dir, _ = _bench.output_dirs(args)
     rod = Rod.ctr_inner_tube()
     S = rod.length
     sets = {
@@ -194,7 +192,7 @@ def main(argv=None):
             "max_tip_diff_shooting_over_S": diff_sh, "max_tip_diff_ipopt_over_S": diff_ip,
             "newton_failed": int(batch.n_failed), "shooting_max_root_residual": float(res_sh.max()),
             "predictor": pred_data}
-    _bench.write("spatial_throughput", data, md)
+    _bench.write(res_dir, "spatial_throughput", data, md)
     return data
 
 

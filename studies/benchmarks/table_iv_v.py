@@ -14,8 +14,11 @@ Timed three ways in one run:
   Functions, cached per n, are rebuilt too), with the per-stage breakdown and the top functions by
   own time.
 
-Run: ``python studies/benchmarks/table_iv_v.py`` → ``studies/results/benchmarks/table_iv_v.{json,md}``,
-``studies/results/benchmarks/table_iv_v_profile.txt`` and ``figures/bench_table_iv_v.png``.
+``--quick``: every 10th load (682) and n = 3, 4.
+
+Run: ``python -m studies.benchmarks.table_iv_v [--quick] [--out DIR]`` →
+``studies/results/benchmarks/table_iv_v.{json,md}``, ``studies/results/benchmarks/table_iv_v_profile.txt``
+and ``figures/bench_table_iv_v.png``.
 """
 
 from __future__ import annotations
@@ -31,27 +34,29 @@ import time
 from pathlib import Path
 
 T_IMPORT0 = time.perf_counter()  # before `import prbcas`: the cold run reports the import too
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import _bench  # noqa: E402
-
 import prbcas  # noqa: E402
+from studies import _common as C  # noqa: E402
+from studies.benchmarks import _bench  # noqa: E402
 
 DOFS = [3, 4, 10, 15, 20]
 ERRORS = ("e_x", "e_y", "e_theta", "e_fx", "e_fy", "e_m")
 
 
-def compute(beam=None):
-    """The Table IV + V computation; returns (stage seconds, models, errors)."""
+def compute(beam=None, quick: bool = False):
+    """The Table IV + V computation (``quick``: every 10th load, n = 3, 4); returns (stage seconds, models,
+    errors)."""
     stages = {}
     t0 = time.perf_counter()
     beam = beam or prbcas.Beam.ctr_inner_tube()
     loads = prbcas.LoadSet.polar(**_bench.CTR_LOADS)
+    if quick:
+        loads = loads.subset(list(range(0, len(loads), 10)))
     sol = prbcas.solve_beams(beam, loads)
     t1 = time.perf_counter()
-    stages["continuum (solve_beams, 6820 loads)"] = t1 - t0
-    models = prbcas.fit_prb(beam, dof=DOFS, solution=sol)
+    stages[f"continuum (solve_beams, {len(loads)} loads)"] = t1 - t0
+    models = prbcas.fit_prb(beam, dof=DOFS[:2] if quick else DOFS, solution=sol)
     t2 = time.perf_counter()
-    stages["fit_prb (Eq. 10, 14), n = 3..20"] = t2 - t1
+    stages[f"fit_prb (Eq. 10, 14), n = 3..{models[-1].dof}"] = t2 - t1
     errors = []
     for m in models:
         ta = time.perf_counter()
@@ -62,8 +67,8 @@ def compute(beam=None):
     return stages, models, errors
 
 
-def _once(dump=None):
-    stages, models, errors = compute()
+def _once(dump=None, quick: bool = False):
+    stages, models, errors = compute(quick=quick)
     stages["total_including_import"] = time.perf_counter() - T_IMPORT0
     if dump:  # stiffness and errors, for the accuracy check of studies/benchmarks/round_two.py
         import numpy as np
@@ -74,30 +79,32 @@ def _once(dump=None):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap = C.parser(__doc__, __spec__)
     ap.add_argument("--once", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--dump", help=argparse.SUPPRESS)
     ap.add_argument("--replot", action="store_true", help="redraw the figure from the last results (JSON)")
     args = ap.parse_args(argv)
-    if args.once:
-        _once(args.dump)
+    if args.once:  # the cold run (a fresh process); prints its stages, writes only --dump
+        _once(args.dump, args.quick)
         return
+    res_dir, fig_dir = _bench.output_dirs(args)
     if args.replot:
-        data = json.loads((_bench.RESULTS / "table_iv_v.json").read_text(encoding="utf-8"))
-        _figure(data["cold"], data["warm"])
+        data = json.loads((res_dir / "table_iv_v.json").read_text(encoding="utf-8"))
+        _figure(data["cold"], data["warm"], fig_dir)
         return
 
     # cold, in a fresh process
-    out = subprocess.run([sys.executable, __file__, "--once"], capture_output=True, text=True, check=True)
+    out = subprocess.run([sys.executable, "-m", __spec__.name, "--once"] + (["--quick"] if args.quick else []),
+                         capture_output=True, text=True, check=True, cwd=_bench.REPO)
     cold = json.loads(out.stdout.strip().splitlines()[-1])["stages"]
     # profiled cold computation here, then warm
     prof = cProfile.Profile()
     prof.enable()
-    profiled, _, _ = compute(prbcas.Beam.ctr_inner_tube())
+    profiled, _, _ = compute(prbcas.Beam.ctr_inner_tube(), args.quick)
     prof.disable()
     beam = prbcas.Beam.ctr_inner_tube()
-    compute(beam)
-    warm, models, errors = compute(beam)
+    compute(beam, args.quick)
+    warm, models, errors = compute(beam, args.quick)
 
     buf = io.StringIO()
     ps = pstats.Stats(prof, stream=buf)
@@ -105,15 +112,16 @@ def main(argv=None):
     buf.write("\n\n==== by cumulative time ====\n")
     ps.sort_stats("cumulative").print_stats(30)
     prof_text = buf.getvalue()
-    _bench.RESULTS.mkdir(parents=True, exist_ok=True)
-    (_bench.RESULTS / "table_iv_v_profile.txt").write_text(prof_text, encoding="utf-8")
+    C.atomic_write_text(res_dir / "table_iv_v_profile.txt", prof_text)
     top = _top_functions(prof, 12)
 
     stage_rows = [(k, cold[k], warm[k], profiled[k]) for k in warm]
     stage_rows.append(("total including `import prbcas`", cold["total_including_import"], float("nan"), float("nan")))
     model_rows = [(m.dof, m.stiffness[0] / 1000, m.stiffness[1] / 1000, *(e[k] for k in ERRORS))
                   for m, e in zip(models, errors)]
-    md = ("### Table IV + V computation (CTR inner tube, 6820 loads, n = 3, 4, 10, 15, 20)\n\n"
+    n_loads = 682 if args.quick else 6820
+    md = (f"### Table IV + V computation (CTR inner tube, {n_loads} loads, n = {', '.join(str(m.dof) for m in models)})"
+          "\n\n"
           + _bench.table(["stage", "cold (fresh process) s", "warm s", "cold under cProfile s"], stage_rows)
           + f"\n**Wall time: {cold['total']:.2f} s cold ({cold['total_including_import']:.2f} s with the import), "
             f"{warm['total']:.2f} s warm.** Target: < 20 s.\n\n"
@@ -129,11 +137,11 @@ def main(argv=None):
             "top_functions": top,
             "models": [{"dof": m.dof, "k1_Nm_per_rad": m.stiffness[0] / 1000, "k2_Nm_per_rad": m.stiffness[1] / 1000,
                         **{k: e[k] for k in ERRORS}} for m, e in zip(models, errors)]}
-    _bench.write("table_iv_v", data, md)
-    _figure(cold, warm)
+    _bench.write(res_dir, "table_iv_v", data, md)
+    _figure(cold, warm, fig_dir)
 
 
-def _figure(cold, warm):
+def _figure(cold, warm, fig_dir):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -159,8 +167,7 @@ def _figure(cold, warm):
     ax.legend(loc="upper right", fontsize=9)
     ax.grid(True, axis="x", alpha=0.3)
     fig.tight_layout()
-    path = _bench.figure_path("table_iv_v")
-    fig.savefig(path, dpi=120)
+    path = C.save_figure(fig, _bench.figure_path(fig_dir, "table_iv_v"), dpi=120)
     print(f"figure: {path}")
 
 

@@ -16,43 +16,48 @@ order), and both are measured the same way:
 * **accuracy**: the largest tip-position error over the loads, relative to S, against the
   Mesh(64, 8) reference (checked against DOP853 shooting in ``continuum_throughput.py``).
 
-Run: ``python studies/benchmarks/work_precision.py`` → ``studies/results/benchmarks/
-work_precision.{json,md}`` and ``figures/bench_work_precision.png``.
+``--quick``: every 100th load (69), meshes 16 × 5 and 3 × 5, tol 1e-8, two repeats, and the
+``coarsest_mesh`` checks at tol 1e-8 only.
+
+Run: ``python -m studies.benchmarks.work_precision [--quick] [--out DIR]`` →
+``studies/results/benchmarks/work_precision.{json,md}`` and ``figures/bench_work_precision.png``.
 """
 
 from __future__ import annotations
 
-import argparse
 import os
-import sys
 import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import _bench  # noqa: E402
-from continuum_throughput import run_solve_bvp  # noqa: E402
-
-import prbcas  # noqa: E402
-from prbcas.planar.collocation import Mesh  # noqa: E402
-from prbcas.planar.sweep import continuation_order  # noqa: E402
+import prbcas
+from prbcas.planar.collocation import Mesh
+from prbcas.planar.sweep import continuation_order
+from studies import _common as C
+from studies.benchmarks import _bench
+from studies.benchmarks.continuum_throughput import run_solve_bvp
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--meshes", default="16x5,8x5,5x5,3x5,3x4,2x4", help="prbcas meshes KxD")
-    ap.add_argument("--tols", default="1e-6,1e-8,1e-10", help="solve_bvp tolerances")
-    ap.add_argument("--repeats", type=int, default=15, help="prbcas timings: best of this many (each is ms)")
-    ap.add_argument("--bvp-repeats", type=int, default=3, help="solve_bvp timings: best of this many sweeps")
+    ap = C.parser(__doc__, __spec__)
+    ap.add_argument("--meshes", help="prbcas meshes KxD (default 16x5,8x5,5x5,3x5,3x4,2x4; --quick 16x5,3x5)")
+    ap.add_argument("--tols", help="solve_bvp tolerances (default 1e-6,1e-8,1e-10; --quick 1e-8)")
+    ap.add_argument("--repeats", type=int, help="prbcas timings: best of this many, each is ms (default 15; --quick 2)")
+    ap.add_argument("--bvp-repeats", type=int, help="solve_bvp timings: best of this many sweeps (default 3; "
+                    "--quick 1)")
     args = ap.parse_args(argv)
+    quick = args.quick
+    _bench.defaults(args, meshes=("16x5,8x5,5x5,3x5,3x4,2x4", "16x5,3x5"), tols=("1e-6,1e-8,1e-10", "1e-8"),
+                    repeats=(15, 2), bvp_repeats=(3, 1))
+    res_dir, fig_dir = _bench.output_dirs(args)
     os.environ["PRBCAS_CACHE_DIR"] = tempfile.mkdtemp(prefix="prbcas_bench_wp_")  # compiles apart, not timed
 
     beam = prbcas.Beam.ctr_inner_tube()
     S, EI, k0 = beam.length, float(beam.EI(0.0)), float(beam.curvature(0.0))
     loads = prbcas.LoadSet.polar(**_bench.CTR_LOADS)
-    sub = loads.subset(np.arange(0, len(loads), 10))
+    stride = 100 if quick else 10
+    sub = loads.subset(np.arange(0, len(loads), stride))
     W = sub.wrenches
     order = continuation_order(W)
     ref = prbcas.solve_beams(beam, sub, mesh=Mesh(64, 8), compiled=False)
@@ -98,8 +103,8 @@ def main(argv=None):
     catheter = prbcas.Beam.catheter()
     cat_loads = prbcas.LoadSet.polar(f=(0, 0.004, 11), psi=(0, 2 * np.pi, 31), m=(-0.25, 0.25, 10))
     for name, member, member_loads in (("CTR tube", beam, sub),
-                                       ("catheter", catheter, cat_loads.subset(np.arange(0, len(cat_loads), 10)))):
-        for tol in (1e-8, 1e-10):
+                                       ("catheter", catheter, cat_loads.subset(np.arange(0, len(cat_loads), stride)))):
+        for tol in (1e-8,) if quick else (1e-8, 1e-10):
             t0 = time.perf_counter()
             mesh, rep = prbcas.coarsest_mesh(member, member_loads, tol=tol)
             secs = time.perf_counter() - t0
@@ -111,8 +116,8 @@ def main(argv=None):
     data = {"machine": _bench.machine(), "n_loads": len(sub), "rows": rows, "mesh_choice": checks,
             "coarsest_mesh": {"mesh": f"Mesh({chosen.intervals}, {chosen.degree})", "search_s": t_choose,
                               "report": report}}
-    _bench.write("work_precision", data, _markdown(data))
-    _figure(data)
+    _bench.write(res_dir, "work_precision", data, _markdown(data))
+    _figure(data, fig_dir)
 
 
 def _deviation(beam, loads, mesh, points: int = 41) -> float:
@@ -148,7 +153,7 @@ def _markdown(d) -> str:
             + f"\nMachine: {d['machine']}\n")
 
 
-def _figure(d):
+def _figure(d, fig_dir):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -173,8 +178,7 @@ def _figure(d):
     ax.grid(True, which="both", alpha=0.3)
     ax.legend()
     fig.tight_layout()
-    path = _bench.figure_path("work_precision")
-    fig.savefig(path, dpi=130)
+    path = C.save_figure(fig, _bench.figure_path(fig_dir, "work_precision"), dpi=130)
     print(f"figure: {path}")
 
 
