@@ -21,10 +21,10 @@ Command line
 script's description and options and exits before anything runs or is written (:func:`run`,
 :func:`parser`).
 
-This module imports only the standard library and NumPy at import time, and prbcas inside the
-functions that use it: the benchmark workers of ``studies/benchmarks/round_two.py`` import it under
-an older prbcas (its baseline), and a checkout's ``_common.py`` is loaded on its own by
-``prbcas reproduce`` to say where the tables went.
+This module imports only the standard library at import time, prbcas inside the functions that use
+it, and no other module of ``studies``: the benchmark workers of ``studies/benchmarks/round_two.py``
+import it under an older prbcas (their baseline), and ``prbcas reproduce`` imports it to say where
+the tables went.
 """
 
 from __future__ import annotations

@@ -206,6 +206,31 @@ def write_comparison(results_dir, stem: str, table: dict, cells: list[dict], kin
     return write_table(results_dir, stem, columns, rows, title, notes, md_columns=md_cols, md_rows=md_rows)
 
 
+def write_comparisons(results_dir, stems, tables, models: dict, errors: dict, note: str,
+                      error_note: str | None = None) -> tuple[list[dict], list[dict]]:
+    """A stiffness table and its error table side by side with the paper's (:func:`write_comparison`).
+
+    Parameters
+    ----------
+    stems : (str, str)
+        File stems of the stiffness and the error table.
+    tables : (dict, dict)
+        The paper's stiffness and error tables (:mod:`studies.paper_values`).
+    models, errors : dict
+        DoF → PRBModel and DoF → :func:`prbcas.evaluate` result.
+    note, error_note : str
+        Notes of the stiffness table and of the error table (default: ``note``).
+
+    Returns
+    -------
+    (stiffness cells, error cells)
+    """
+    k_cells, e_cells = stiffness_cells(tables[0], models), error_cells(tables[1], errors)
+    write_comparison(results_dir, stems[0], tables[0], k_cells, "stiffness", note)
+    write_comparison(results_dir, stems[1], tables[1], e_cells, "error", note if error_note is None else error_note)
+    return k_cells, e_cells
+
+
 def worst(cells: list[dict]) -> dict:
     """The cell with the largest |relative difference|."""
     good = [c for c in cells if np.isfinite(c["rel_diff"])]

@@ -160,8 +160,64 @@ def figure(beam, cases, dofs, out_path):
     C.save_figure(fig, out_path)
 
 
-def main(quick: bool = False, progress: bool = True) -> dict:
-    """Fit, export, simulate and compare; write the table, the MJCF and the figure; return a summary."""
+def simulate_cases(mujoco, beam, models: dict, dofs, progress: bool) -> tuple[dict, list]:
+    """Every model under each force of Fig. 3: continuum, prbcas equilibrium and settled MuJoCo chain.
+
+    Returns
+    -------
+    (dict (f, n) → {"continuum", "prb_points", "mujoco"}, list of the table's rows)
+    """
+    psi = np.deg2rad(P.FIG3_ANGLE_DEG)
+    cases, rows = {}, []
+    for f in P.FIG3_FORCES_N:
+        w = np.array([f * np.cos(psi), f * np.sin(psi), 0.0])
+        cs = prbcas.solve_beam(beam, w)
+        if not cs.success:
+            raise RuntimeError(f"continuum solve failed for {w}: {cs.status}")
+        for n in dofs:
+            model = models[n]
+            eq = model.equilibrium(w)
+            sim = simulate(mujoco, model, w)
+            cases[(f, n)] = {"continuum": cs, "prb_points": model.joints(eq.phi) if eq.success else None,
+                             "mujoco": sim}
+            rows.append([n, 1000 * f, P.FIG3_ANGLE_DEG, *cs.tip, *eq.tip, *sim["tip"],
+                         bool(eq.success), bool(sim["settled"]),
+                         float(np.hypot(*(sim["tip"][:2] - eq.tip[:2]))),
+                         float(abs(wrap(sim["tip"][2] - eq.tip[2]))),
+                         float(np.abs(sim["qpos"] - eq.phi).max()),
+                         float(np.hypot(*(sim["tip"][:2] - cs.tip[:2]))),
+                         float(abs(wrap(sim["tip"][2] - cs.tip[2]))),
+                         sim["time"], sim["steps"], sim["max_qvel"]])
+            C.say(progress, f"  {1000 * f:g} mN, {n} DoF: |MuJoCo - PRB| = {rows[-1][14]:.2e} mm, "
+                            f"|MuJoCo - continuum| = {rows[-1][17]:.3g} mm, settled {sim['settled']} "
+                            f"after {sim['time']:.3f} s ({sim['wall']:.2f} s wall)")
+    return cases, rows
+
+
+def simulation_table(res_dir, rows, n_loads: int, quick: bool, versions: str) -> None:
+    """``mujoco_ctr``: the settled MuJoCo tips against prbcas's equilibria and the continuum."""
+    columns = ["dof", "f (mN)", "psi (deg)", "continuum x (mm)", "continuum y (mm)", "continuum theta (rad)",
+               "PRB x (mm)", "PRB y (mm)", "PRB theta (rad)", "MuJoCo x (mm)", "MuJoCo y (mm)",
+               "MuJoCo theta (rad)", "PRB equilibrium ok", "MuJoCo settled", "|p_MuJoCo - p_PRB| (mm)",
+               "|theta_MuJoCo - theta_PRB| (rad)", "max|q_MuJoCo - phi_PRB| (rad)",
+               "|p_MuJoCo - p_continuum| (mm)", "|theta_MuJoCo - theta_continuum| (rad)",
+               "simulated time (s)", "steps", "final max|qdot| (rad/s)"]
+    md_columns = ["DoF", "f (mN)", "MuJoCo tip x, y (mm)", "MuJoCo − PRB (mm)", "MuJoCo − PRB θ (rad)",
+                  "MuJoCo − continuum (mm)", "MuJoCo − continuum θ (rad)", "settled after (s)"]
+    md_rows = [[r[0], r[1], f"{r[9]:.4f}, {r[10]:.4f}", r[14], r[15], r[17], r[18],
+                f"{r[19]:.3f}" if r[13] else f"not settled ({r[19]:.1f})"] for r in rows]
+    T.write_table(res_dir, NAME, columns, rows,
+                  "CTR inner tube: the exported MJCF in MuJoCo vs prbcas's PRB equilibrium and the continuum model",
+                  f"Models fitted by Algorithm 2 on {n_loads} loads ({'quick ' if quick else ''}polar grid up to "
+                  f"7.5 mN, 200 mN·mm); loads of Fig. 3 (ψ = {P.FIG3_ANGLE_DEG:g}°). MuJoCo: massless chain "
+                  f"(regularising inertia), damping d = k·{TAU_D:g} s, implicitfast, time step {TIMESTEP:g} s, "
+                  f"from the unloaded shape until max|q̇| < {VEL_TOL:g} rad/s (limit {T_MAX:g} s); force at "
+                  f"the tip site by mj_applyFT each step. {versions}.",
+                  md_columns=md_columns, md_rows=md_rows)
+
+
+def main(quick: bool = False, progress: bool = True) -> int:
+    """Fit, export, simulate and compare; write the table, the MJCF and the figure; 0 when all settled."""
     import mujoco
 
     res_dir, fig_dir = C.output_dirs(quick)
@@ -176,50 +232,10 @@ def main(quick: bool = False, progress: bool = True) -> dict:
     with C.timed(timing, "fit"):
         models = dict(zip(dofs, prbcas.fit_prb(beam, loads, dof=dofs)))
     C.atomic_write_text(res_dir / f"{NAME}_prb_n{dofs[-1]}.xml", prbcas.to_mjcf(models[dofs[-1]]))
-    psi = np.deg2rad(P.FIG3_ANGLE_DEG)
-    cases, rows = {}, []
     with C.timed(timing, "solve_and_simulate"):
-        for f in P.FIG3_FORCES_N:
-            w = np.array([f * np.cos(psi), f * np.sin(psi), 0.0])
-            cs = prbcas.solve_beam(beam, w)
-            if not cs.success:
-                raise RuntimeError(f"continuum solve failed for {w}: {cs.status}")
-            for n in dofs:
-                model = models[n]
-                eq = model.equilibrium(w)
-                sim = simulate(mujoco, model, w)
-                cases[(f, n)] = {"continuum": cs, "prb_points": model.joints(eq.phi) if eq.success else None,
-                                 "mujoco": sim}
-                rows.append([n, 1000 * f, P.FIG3_ANGLE_DEG, *cs.tip, *eq.tip, *sim["tip"],
-                             bool(eq.success), bool(sim["settled"]),
-                             float(np.hypot(*(sim["tip"][:2] - eq.tip[:2]))),
-                             float(abs(wrap(sim["tip"][2] - eq.tip[2]))),
-                             float(np.abs(sim["qpos"] - eq.phi).max()),
-                             float(np.hypot(*(sim["tip"][:2] - cs.tip[:2]))),
-                             float(abs(wrap(sim["tip"][2] - cs.tip[2]))),
-                             sim["time"], sim["steps"], sim["max_qvel"]])
-                C.say(progress, f"  {1000 * f:g} mN, {n} DoF: |MuJoCo - PRB| = {rows[-1][14]:.2e} mm, "
-                                f"|MuJoCo - continuum| = {rows[-1][17]:.3g} mm, settled {sim['settled']} "
-                                f"after {sim['time']:.3f} s ({sim['wall']:.2f} s wall)")
-    columns = ["dof", "f (mN)", "psi (deg)", "continuum x (mm)", "continuum y (mm)", "continuum theta (rad)",
-               "PRB x (mm)", "PRB y (mm)", "PRB theta (rad)", "MuJoCo x (mm)", "MuJoCo y (mm)",
-               "MuJoCo theta (rad)", "PRB equilibrium ok", "MuJoCo settled", "|p_MuJoCo - p_PRB| (mm)",
-               "|theta_MuJoCo - theta_PRB| (rad)", "max|q_MuJoCo - phi_PRB| (rad)",
-               "|p_MuJoCo - p_continuum| (mm)", "|theta_MuJoCo - theta_continuum| (rad)",
-               "simulated time (s)", "steps", "final max|qdot| (rad/s)"]
-    md_columns = ["DoF", "f (mN)", "MuJoCo tip x, y (mm)", "MuJoCo − PRB (mm)", "MuJoCo − PRB θ (rad)",
-                  "MuJoCo − continuum (mm)", "MuJoCo − continuum θ (rad)", "settled after (s)"]
-    md_rows = [[r[0], r[1], f"{r[9]:.4f}, {r[10]:.4f}", r[14], r[15], r[17], r[18],
-                f"{r[19]:.3f}" if r[13] else f"not settled ({r[19]:.1f})"] for r in rows]
+        cases, rows = simulate_cases(mujoco, beam, models, dofs, progress)
     versions = f"mujoco {mujoco.__version__}, prbcas {prbcas.__version__}, casadi {__import__('casadi').__version__}"
-    T.write_table(res_dir, NAME, columns, rows,
-                  "CTR inner tube: the exported MJCF in MuJoCo vs prbcas's PRB equilibrium and the continuum model",
-                  f"Models fitted by Algorithm 2 on {len(loads)} loads ({'quick ' if quick else ''}polar grid up to "
-                  f"7.5 mN, 200 mN·mm); loads of Fig. 3 (ψ = {P.FIG3_ANGLE_DEG:g}°). MuJoCo: massless chain "
-                  f"(regularising inertia), damping d = k·{TAU_D:g} s, implicitfast, time step {TIMESTEP:g} s, "
-                  f"from the unloaded shape until max|q̇| < {VEL_TOL:g} rad/s (limit {T_MAX:g} s); force at "
-                  f"the tip site by mj_applyFT each step. {versions}.",
-                  md_columns=md_columns, md_rows=md_rows)
+    simulation_table(res_dir, rows, len(loads), quick, versions)
     import pinocchio as pin
 
     with C.timed(timing, "agreement"):

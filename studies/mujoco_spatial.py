@@ -208,6 +208,55 @@ def figure(rod, cases, dofs, out_path):
     C.save_figure(fig, out_path)
 
 
+def simulate_cases(mujoco, rod, models: dict, dofs, progress: bool) -> tuple[dict, list]:
+    """Every model under each wrench of :data:`SHOWN`: continuum rod, prbcas equilibrium, settled MuJoCo chain.
+
+    Returns
+    -------
+    (dict (label, n) → {"continuum", "prb_points", "mujoco"}, list of the table's rows)
+    """
+    cases, rows = {}, []
+    for label, w in SHOWN.items():
+        cs = solve_rod(rod, w)
+        if not cs.success:
+            raise RuntimeError(f"continuum solve failed for {label}: {cs.status}")
+        for n in dofs:
+            model = models[n]
+            eq = model.equilibrium(w)
+            sim = simulate(mujoco, model, w)
+            cases[(label, n)] = {"continuum": cs, "prb_points": model.points(eq.q), "mujoco": sim}
+            rows.append([n, label, *w, *sim["tip"], bool(eq.success and eq.stable), bool(sim["settled"]),
+                         float(np.abs(sim["tip"] - eq.tip_position).max()),
+                         rotation_angle(sim["R"], eq.tip_rotation), float(np.abs(sim["phi"] - eq.q).max()),
+                         float(np.linalg.norm(sim["tip"] - cs.tip_position)),
+                         rotation_angle(sim["R"], cs.tip_rotation), sim["time"], sim["steps"], sim["max_qvel"],
+                         sim["bad_qacc"]])
+            C.say(progress, f"  {label}, {n} DoF: |MuJoCo - PRB| = {rows[-1][13]:.2e} mm, |MuJoCo - continuum| "
+                            f"= {rows[-1][16]:.3g} mm, settled {sim['settled']} after {sim['time']:.3f} s "
+                            f"({sim['wall']:.2f} s wall)")
+    return cases, rows
+
+
+def hinge_native_table(res_dir, mujoco, models: dict, dofs, versions: str) -> None:
+    """``mujoco_spatial_hinge_native``: the hinge-triplet layout with MuJoCo's native springs only."""
+    straight = prbcas.spatial.SpatialPRBModel([5.0, 6.0, 7.0], [[12.0, 11.0, 8.0], [10.0, 9.0, 7.0],
+                                                                [9.0, 9.5, 6.0]], np.zeros((3, 3)))
+    k, S = straight.stiffness.mean(), straight.lengths.sum()
+    w_straight = np.array([0.3, -0.2, 0.25, 0.1, -0.2, 0.15]) * np.array([k / S] * 3 + [k] * 3)
+    hinge_rows = [["straight 3-joint (φ0 = 0)", *r] for r in native_hinge_error(mujoco, straight, w_straight)]
+    hinge_rows += [[f"CTR {n} DoF (precurved)", *r]
+                   for n in dofs for r in native_hinge_error(mujoco, models[n], SHOWN[next(iter(SHOWN))])]
+    T.write_table(res_dir, f"{NAME}_hinge_native",
+                  ["model", "load scale eps", "|tip_hinge - tip_PRB| (mm)", "|tip deflection| (mm)",
+                   "error / deflection", "root residual (rel.)"], hinge_rows,
+                  "Hinge triplets with MuJoCo's native per-axis springs only (no SpatialSprings) vs the PRB",
+                  "spatial_joints='hinge' without the correction: equilibria in MuJoCo under eps·w (SciPy root of "
+                  "qfrc_spring + mj_applyFT's force) against prbcas's. Straight member: error O(eps²) (first-order "
+                  "agreement). Precurved CTR models: error/deflection constant (the per-axis springs miss the "
+                  "off-diagonal stiffness of the Cardan angles at φ0 ≠ 0). CTR load: the first compared wrench. "
+                  f"{versions}.")
+
+
 def main(quick: bool = False, progress: bool = True) -> int:
     """Fit, export, simulate and compare; write the tables and the figure; 0 when all settled."""
     import mujoco
@@ -229,26 +278,8 @@ def main(quick: bool = False, progress: bool = True) -> int:
         if sol.n_failed:
             raise RuntimeError(f"{sol.n_failed} of {len(loads)} continuum solves failed")
         models = dict(zip(dofs, fit_prb(rod, solution=sol, dof=dofs)))
-    cases, rows = {}, []
     with C.timed(timing, "solve_and_simulate"):
-        for label, w in SHOWN.items():
-            cs = solve_rod(rod, w)
-            if not cs.success:
-                raise RuntimeError(f"continuum solve failed for {label}: {cs.status}")
-            for n in dofs:
-                model = models[n]
-                eq = model.equilibrium(w)
-                sim = simulate(mujoco, model, w)
-                cases[(label, n)] = {"continuum": cs, "prb_points": model.points(eq.q), "mujoco": sim}
-                rows.append([n, label, *w, *sim["tip"], bool(eq.success and eq.stable), bool(sim["settled"]),
-                             float(np.abs(sim["tip"] - eq.tip_position).max()),
-                             rotation_angle(sim["R"], eq.tip_rotation), float(np.abs(sim["phi"] - eq.q).max()),
-                             float(np.linalg.norm(sim["tip"] - cs.tip_position)),
-                             rotation_angle(sim["R"], cs.tip_rotation), sim["time"], sim["steps"], sim["max_qvel"],
-                             sim["bad_qacc"]])
-                C.say(progress, f"  {label}, {n} DoF: |MuJoCo - PRB| = {rows[-1][13]:.2e} mm, |MuJoCo - continuum| "
-                                f"= {rows[-1][16]:.3g} mm, settled {sim['settled']} after {sim['time']:.3f} s "
-                                f"({sim['wall']:.2f} s wall)")
+        cases, rows = simulate_cases(mujoco, rod, models, dofs, progress)
     columns = ["dof", "load", "fx (N)", "fy (N)", "fz (N)", "mx (N*mm)", "my (N*mm)", "mz (N*mm)",
                "MuJoCo x (mm)", "MuJoCo y (mm)", "MuJoCo z (mm)", "PRB equilibrium ok", "MuJoCo settled",
                "max|p_MuJoCo - p_PRB| (mm)", "angle(R_MuJoCo, R_PRB) (rad)", "max|phi_MuJoCo - phi_PRB| (rad)",
@@ -286,22 +317,7 @@ def main(quick: bool = False, progress: bool = True) -> int:
                   "URDF's tip frame and LOCAL_WORLD_ALIGNED frame Jacobian times dq/dφ at the same "
                   f"configurations (q = Cardan angles of exp(φ̂_i)). {versions}.")
     with C.timed(timing, "hinge_native"):
-        straight = prbcas.spatial.SpatialPRBModel([5.0, 6.0, 7.0], [[12.0, 11.0, 8.0], [10.0, 9.0, 7.0],
-                                                                    [9.0, 9.5, 6.0]], np.zeros((3, 3)))
-        k, S = straight.stiffness.mean(), straight.lengths.sum()
-        w_straight = np.array([0.3, -0.2, 0.25, 0.1, -0.2, 0.15]) * np.array([k / S] * 3 + [k] * 3)
-        hinge_rows = [["straight 3-joint (φ0 = 0)", *r] for r in native_hinge_error(mujoco, straight, w_straight)]
-        hinge_rows += [[f"CTR {n} DoF (precurved)", *r]
-                       for n in dofs for r in native_hinge_error(mujoco, models[n], SHOWN[next(iter(SHOWN))])]
-    T.write_table(res_dir, f"{NAME}_hinge_native",
-                  ["model", "load scale eps", "|tip_hinge - tip_PRB| (mm)", "|tip deflection| (mm)",
-                   "error / deflection", "root residual (rel.)"], hinge_rows,
-                  "Hinge triplets with MuJoCo's native per-axis springs only (no SpatialSprings) vs the PRB",
-                  "spatial_joints='hinge' without the correction: equilibria in MuJoCo under eps·w (SciPy root of "
-                  "qfrc_spring + mj_applyFT's force) against prbcas's. Straight member: error O(eps²) (first-order "
-                  "agreement). Precurved CTR models: error/deflection constant (the per-axis springs miss the "
-                  "off-diagonal stiffness of the Cardan angles at φ0 ≠ 0). CTR load: the first compared wrench. "
-                  f"{versions}.")
+        hinge_native_table(res_dir, mujoco, models, dofs, versions)
     with C.timed(timing, "figure"):
         figure(rod, cases, dofs, fig_dir / f"{NAME}.png")
     summary = {"study": NAME, "quick": quick, "n_loads": len(loads), "versions": versions, "timing_s": timing,

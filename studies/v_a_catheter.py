@@ -148,83 +148,70 @@ def figures_4_to_7(arr, fig_dir, S):
         C.save_figure(fig, fig_dir / fname)
 
 
-def main(quick: bool = False, progress: bool = True) -> dict:
-    """Run study V-A; write tables and figures; return a summary dict."""
-    res_dir, fig_dir = C.output_dirs(quick)
-    timing: dict = {}
-    beam = prbcas.Beam.catheter()
+def implied_EI_tables(res_dir, beam, L, dofs, k_cells, progress, timing) -> dict:
+    """Tables I-II recomputed with the EI Table I implies (a labelled sensitivity) and ``v_a_implied_EI``.
+
+    Returns the implied EI (:func:`implied_EI`) with the member, solution, models, errors and stiffness
+    cells computed with it.
+    """
     EI = float(beam.EI(0.0))
-    dofs = [3, 4] if quick else list(P.DOFS)
-    L = loads(quick)
-    C.say(progress, f"[V-A] {beam!r}: {len(L)} loads, DoF {dofs}")
-    with C.timed(timing, "tables"):
-        sol, models, errors = C.solve_fit_evaluate(beam, L, dofs, progress, "polar")
-    k_cells = T.stiffness_cells(P.TABLE_I, models)
-    e_cells = T.error_cells(P.TABLE_II, errors)
-    note = (f"Loads: {len(L)} ({'quick ' if quick else ''}polar grid f ∈ [0, 4] mN × ψ ∈ [0, 2π] × "
-            f"m ∈ [-250, 250] mN·mm); EI = {EI:.4g} N·mm² as stated; continuum failures: {sol.n_failed}.")
-    T.write_comparison(res_dir, "table_I", P.TABLE_I, k_cells, "stiffness", note)
-    T.write_comparison(res_dir, "table_II", P.TABLE_II, e_cells, "error",
-                       note + " e_θ with θ_ref = max_q |θ_t^q| (straight member, see v_a_theta_readings).")
-
-    # extension: chord links from the same continuum solutions (straight member: identical to arc links)
-    with C.timed(timing, "chord_links"):
-        chord_models, chord_errors = C.fit_and_evaluate(beam, sol, dofs, links="chord")
-    _links.links_table(res_dir, "v_a_chord_links", "V-A catheter", P.TABLE_I, P.TABLE_II, (models, errors),
-                       (chord_models, chord_errors), dofs,
-                       note + " The catheter is straight: its chords are its arcs, so both columns agree to round-off.")
-
-    # The flexural rigidity Table I implies, and the tables recomputed with it (a labelled sensitivity).
     imp = implied_EI(k_cells, EI)
     with C.timed(timing, "implied_EI"):
         beam_imp = prbcas.Beam(beam.length, imp["estimate"], 0.0, name="catheter with Table I's implied EI")
         sol_imp, models_imp, errors_imp = C.solve_fit_evaluate(beam_imp, L, dofs, progress, "implied EI")
-    k_imp = T.stiffness_cells(P.TABLE_I, models_imp)
-    e_imp = T.error_cells(P.TABLE_II, errors_imp)
     note_imp = (f"Not the paper's stated parameters: EI = {imp['estimate']:.4g} N·mm², the value Table I implies "
                 f"(interval {imp['interval'][0]:.4g}-{imp['interval'][1]:.4g} N·mm² from the k2..kn cells; "
                 f"stated EI = {EI:.4g} N·mm²). Same loads.")
-    T.write_comparison(res_dir, "table_I_implied_EI", P.TABLE_I, k_imp, "stiffness", note_imp)
-    T.write_comparison(res_dir, "table_II_implied_EI", P.TABLE_II, e_imp, "error", note_imp)
+    k_imp, _ = T.write_comparisons(res_dir, ("table_I_implied_EI", "table_II_implied_EI"), (P.TABLE_I, P.TABLE_II),
+                                   models_imp, errors_imp, note_imp)
     T.write_table(res_dir, "v_a_implied_EI", ["dof", "EI implied by k2 (N·mm²)"],
                   [[d, v] for d, v in imp["per_dof_from_k2"].items()] + [["interval low", imp["interval"][0]],
                                                                         ["interval high", imp["interval"][1]]],
                   "V-A: flexural rigidity implied by Table I",
                   f"EI·k2_paper/k2_prbcas per DoF, and the intersection of the rounding intervals of every "
                   f"non-base joint cell (consistent: {imp['consistent']}). Stated EI = 350 × 4.91e-2 = {EI:.4g} N·mm².")
+    return {"implied_EI": imp, "beam": beam_imp, "solution": sol_imp, "models": models_imp, "errors": errors_imp,
+            "k_cells": k_imp}
 
-    # e_θ readings for the straight member
+
+def theta_table(res_dir, dofs, stated, implied) -> None:
+    """``v_a_theta_readings``: e_θ under each candidate θ_ref, with the stated and the implied EI.
+
+    ``stated`` and ``implied`` are (beam, solution, models, errors).
+    """
     rows = []
     for n in dofs:
         i = P.TABLE_II["dofs"].index(n)
-        variants = (("stated EI", models[n], beam, sol), ("implied EI", models_imp[n], beam_imp, sol_imp))
         pv = P.TABLE_II["rows"]["e_theta"][i]
-        for tag, m_, b_, sol_ in variants:
-            for key, v in theta_readings(m_, b_, sol_).items():
+        for tag, (b_, sol_, models_, _) in (("stated EI", stated), ("implied EI", implied)):
+            for key, v in theta_readings(models_[n], b_, sol_).items():
                 rows.append([n, tag, key, v, pv, T.rel_diff(v, pv)])
     T.write_table(res_dir, "v_a_theta_readings", ["dof", "EI", "theta_ref", "e_theta (%)", "paper (%)", "rel_diff (%)"],
                   rows, "V-A: e_θ of a straight member under candidate normalisers θ_ref",
                   "Eq. (16) divides by θ_t^0, the no-load tip angle, which is 0 for a straight member. "
                   "Left-out counts are summed over the table's models (stated and implied EI, every DoF).",
-                  left_out=T.combined_left_out([*(errors[n] for n in dofs), *(errors_imp[n] for n in dofs)]))
+                  left_out=T.combined_left_out([*(stated[3][n] for n in dofs), *(implied[3][n] for n in dofs)]))
 
-    # grid sensitivity: Cartesian 11 × 31 × 10
+
+def grid_table(res_dir, beam, quick, dofs, models, errors, progress, timing) -> None:
+    """``v_a_grid_sensitivity``: Tables I-II from the Cartesian 11 × 31 × 10 grid next to the polar one."""
+    keys = prbcas.planar.metrics.ERROR_KEYS
     with C.timed(timing, "grid_sensitivity"):
         Lc = loads(quick, "cartesian")
         _, models_c, errors_c = C.solve_fit_evaluate(beam, Lc, dofs, progress, "cartesian")
     rows = []
     for n in dofs:
         for tag, ms, es in (("polar 11x31x10", models, errors), ("cartesian 11x31x10", models_c, errors_c)):
-            rows.append([n, tag, ms[n].stiffness[0] / 1000, ms[n].stiffness[1] / 1000,
-                         *(es[n][k] for k in prbcas.planar.metrics.ERROR_KEYS)])
+            rows.append([n, tag, ms[n].stiffness[0] / 1000, ms[n].stiffness[1] / 1000, *(es[n][k] for k in keys)])
     T.write_table(res_dir, "v_a_grid_sensitivity",
-                  ["dof", "grid", "k1 (N·m/rad)", "k2 (N·m/rad)",
-                   *(f"{k} (%)" for k in prbcas.planar.metrics.ERROR_KEYS)],
+                  ["dof", "grid", "k1 (N·m/rad)", "k2 (N·m/rad)", *(f"{k} (%)" for k in keys)],
                   rows, "V-A: sensitivity of Tables I-II to the 3410-load grid (stated EI)",
                   "Left-out counts are summed over the table's models (both grids, every DoF).",
                   left_out=T.combined_left_out([*(errors[n] for n in dofs), *(errors_c[n] for n in dofs)]))
 
-    # 82 segment-length combinations (Figs. 4-7)
+
+def combinations_table(res_dir, fig_dir, beam, sol, quick, progress, timing) -> dict:
+    """The 3-DoF models over the 82 segment-length combinations (``v_a_length_combinations``, Figs. 4-7)."""
     combos = length_combinations(beam.length, quick)
     with C.timed(timing, "combinations"):
         arr = combination_study(beam, sol, combos, progress)
@@ -239,15 +226,46 @@ def main(quick: bool = False, progress: bool = True) -> dict:
                   f"least e_θ: {best['e_theta']} (lengths {best_lengths['e_theta']} mm).")
     with C.timed(timing, "figures"):
         figures_4_to_7(arr, fig_dir, beam.length)
+    return {"n_combinations": len(combos), "best_combination": best, "best_combination_lengths": best_lengths}
+
+
+def main(quick: bool = False, progress: bool = True) -> dict:
+    """Run study V-A; write tables and figures; return a summary dict."""
+    res_dir, fig_dir = C.output_dirs(quick)
+    timing: dict = {}
+    beam = prbcas.Beam.catheter()
+    EI = float(beam.EI(0.0))
+    dofs = [3, 4] if quick else list(P.DOFS)
+    L = loads(quick)
+    C.say(progress, f"[V-A] {beam!r}: {len(L)} loads, DoF {dofs}")
+    with C.timed(timing, "tables"):
+        sol, models, errors = C.solve_fit_evaluate(beam, L, dofs, progress, "polar")
+    note = (f"Loads: {len(L)} ({'quick ' if quick else ''}polar grid f ∈ [0, 4] mN × ψ ∈ [0, 2π] × "
+            f"m ∈ [-250, 250] mN·mm); EI = {EI:.4g} N·mm² as stated; continuum failures: {sol.n_failed}.")
+    k_cells, e_cells = T.write_comparisons(
+        res_dir, ("table_I", "table_II"), (P.TABLE_I, P.TABLE_II), models, errors, note,
+        note + " e_θ with θ_ref = max_q |θ_t^q| (straight member, see v_a_theta_readings).")
+
+    # extension: chord links from the same continuum solutions (straight member: identical to arc links)
+    with C.timed(timing, "chord_links"):
+        chord_models, chord_errors = C.fit_and_evaluate(beam, sol, dofs, links="chord")
+    _links.links_table(res_dir, "v_a_chord_links", "V-A catheter", P.TABLE_I, P.TABLE_II, (models, errors),
+                       (chord_models, chord_errors), dofs,
+                       note + " The catheter is straight: its chords are its arcs, so both columns agree to round-off.")
+    imp = implied_EI_tables(res_dir, beam, L, dofs, k_cells, progress, timing)
+    theta_table(res_dir, dofs, (beam, sol, models, errors),
+                (imp["beam"], imp["solution"], imp["models"], imp["errors"]))
+    grid_table(res_dir, beam, quick, dofs, models, errors, progress, timing)
+    combinations = combinations_table(res_dir, fig_dir, beam, sol, quick, progress, timing)
+    keys = prbcas.planar.metrics.ERROR_KEYS
     summary = {
         "study": "V-A", "quick": quick, "n_loads": len(L), "n_failed": sol.n_failed, "EI": EI,
-        "implied_EI": imp, "stiffness_N_mm_per_rad": {n: models[n].stiffness.tolist() for n in dofs},
-        "errors": {n: {k: errors[n][k] for k in prbcas.planar.metrics.ERROR_KEYS} for n in dofs},
+        "implied_EI": imp["implied_EI"], "stiffness_N_mm_per_rad": {n: models[n].stiffness.tolist() for n in dofs},
+        "errors": {n: {k: errors[n][k] for k in keys} for n in dofs},
         "worst_stiffness_cell": T.worst(k_cells), "worst_error_cell": T.worst(e_cells),
-        "worst_stiffness_cell_implied_EI": T.worst(k_imp),
-        "chord_links_errors": {n: {k: chord_errors[n][k] for k in prbcas.planar.metrics.ERROR_KEYS} for n in dofs},
-        "n_combinations": len(combos), "best_combination": best, "best_combination_lengths": best_lengths,
-        "timing_s": timing,
+        "worst_stiffness_cell_implied_EI": T.worst(imp["k_cells"]),
+        "chord_links_errors": {n: {k: chord_errors[n][k] for k in keys} for n in dofs},
+        **combinations, "timing_s": timing,
     }
     return C.finish(res_dir, NAME, summary, progress, f"[V-A] done in {sum(timing.values()):.1f} s")
 

@@ -200,13 +200,11 @@ def main(quick: bool = False, progress: bool = True) -> dict:
     with C.timed(timing, "evaluate"):
         for n in C.progress_iter(dofs, progress, "V-B evaluate"):
             errors[n] = prbcas.evaluate(models[n], beam, solution=sol)
-    k_cells = T.stiffness_cells(P.TABLE_IV, models)
-    e_cells = T.error_cells(P.TABLE_V, errors)
     grid_note = (f"Loads: {len(L)} ({'quick ' if quick else ''}polar grid f ∈ [0, 7.5] mN, ψ ∈ [0, 2π], "
                  f"m ∈ [0, 200] mN·mm); continuum failures: {sol.n_failed}.")
-    T.write_comparison(res_dir, "table_IV", P.TABLE_IV, k_cells, "stiffness", grid_note)
-    T.write_comparison(res_dir, "table_V", P.TABLE_V, e_cells, "error",
-                       grid_note + " Errors by prbcas.evaluate defaults (see prbcas/metrics.py).")
+    k_cells, e_cells = T.write_comparisons(res_dir, ("table_IV", "table_V"), (P.TABLE_IV, P.TABLE_V), models, errors,
+                                           grid_note,
+                                           grid_note + " Errors by prbcas.evaluate defaults (see prbcas/metrics.py).")
 
     # force-error readings next to Table V
     with C.timed(timing, "readings"):

@@ -49,14 +49,12 @@ def main(quick: bool = False, progress: bool = True) -> dict:
     C.say(progress, f"[V-C] {beam!r}: {len(L)} loads, DoF {dofs}")
     with C.timed(timing, "tables"):
         sol, models, errors = C.solve_fit_evaluate(beam, L, dofs, progress, "V-C")
-    k_cells = T.stiffness_cells(P.TABLE_VI, models)
-    e_cells = T.error_cells(P.TABLE_VII, errors)
     theta0 = float(sol.unloaded.tip[2])
     note = (f"Loads: {len(L)} ({'quick ' if quick else ''}V-B polar grid); r(s) = 27 − 18·s/S mm; "
             f"no-load tip angle θ_t^0 = {theta0:.4f} rad (the e_θ normaliser); continuum failures: {sol.n_failed}.")
-    T.write_comparison(res_dir, "table_VI", P.TABLE_VI, k_cells, "stiffness", note)
-    T.write_comparison(res_dir, "table_VII", P.TABLE_VII, e_cells, "error",
-                       note + " Table VII's e_θ for DoF 4-20 repeats Table V's digit for digit.")
+    k_cells, e_cells = T.write_comparisons(res_dir, ("table_VI", "table_VII"), (P.TABLE_VI, P.TABLE_VII), models,
+                                           errors, note,
+                                           note + " Table VII's e_θ for DoF 4-20 repeats Table V's digit for digit.")
     with C.timed(timing, "figures"):
         fig_stiffness_profile(models, dofs, beam, fig_dir / "v_c_stiffness_profile.png")
     summary = {

@@ -72,27 +72,23 @@ def main(quick: bool = False, progress: bool = True) -> dict:
     C.say(progress, f"[V-D] {beam!r}: {len(L)} loads, DoF {dofs}")
     with C.timed(timing, "tables"):
         sol, models, errors = C.solve_fit_evaluate(beam, L, dofs, progress, "V-D")
-    k_cells = T.stiffness_cells(P.TABLE_VIII, models)
-    e_cells = T.error_cells(P.TABLE_IX, errors)
     note = (f"Loads: {len(L)} ({'quick ' if quick else ''}V-A polar grid); EI(s) = {EI0:.4g}·(1 − s/(2S)) N·mm² "
             f"as stated; continuum failures: {sol.n_failed}.")
-    T.write_comparison(res_dir, "table_VIII", P.TABLE_VIII, k_cells, "stiffness", note)
-    T.write_comparison(res_dir, "table_IX", P.TABLE_IX, e_cells, "error", note)
+    tables = (P.TABLE_VIII, P.TABLE_IX)
+    k_cells, e_cells = T.write_comparisons(res_dir, ("table_VIII", "table_IX"), tables, models, errors, note)
 
     sc = T.implied_scale(k_cells, skip_rows=("k1",))
     EI0_imp = EI0 * sc["estimate"]
     with C.timed(timing, "implied_EI0"):
         beam_imp = beam_with_base_EI(EI0_imp)
         _, models_imp, errors_imp = C.solve_fit_evaluate(beam_imp, L, dofs, progress, "V-D implied EI0")
-    k_imp = T.stiffness_cells(P.TABLE_VIII, models_imp)
-    e_imp = T.error_cells(P.TABLE_IX, errors_imp)
     ratios = np.array(sc["per_cell"])
     note_imp = (f"Not the paper's stated parameters: EI0 = {EI0_imp:.4g} N·mm², the base rigidity Table VIII implies "
                 f"(factor {sc['estimate']:.4f} on the stated {EI0:.4g}, from the non-base joints k2..kn; "
                 f"all those cells consistent: {sc['consistent']}, "
                 f"interval {EI0 * sc['interval'][0]:.4g}-{EI0 * sc['interval'][1]:.4g} N·mm²). Same loads.")
-    T.write_comparison(res_dir, "table_VIII_implied_EI", P.TABLE_VIII, k_imp, "stiffness", note_imp)
-    T.write_comparison(res_dir, "table_IX_implied_EI", P.TABLE_IX, e_imp, "error", note_imp)
+    k_imp, e_imp = T.write_comparisons(res_dir, ("table_VIII_implied_EI", "table_IX_implied_EI"), tables, models_imp,
+                                       errors_imp, note_imp)
     T.write_table(res_dir, "v_d_implied_EI", ["quantity", "value"],
                   [["stated EI0 (N·mm²)", EI0], ["implied factor (estimate)", sc["estimate"]],
                    ["implied factor, interval low", sc["interval"][0]],

@@ -134,7 +134,7 @@ def rootfinder_loop(beam, W_ordered):
 
 
 # -- the benchmark --------------------------------------------------------------------------------
-def main(argv=None):
+def _arguments(argv):
     ap = C.parser(__doc__, __spec__)
     ap.add_argument("--blocks", type=int, help="solve_bvp subset: number of runs of consecutive loads (default 10; "
                     "--quick 2)")
@@ -146,148 +146,168 @@ def main(argv=None):
     args = ap.parse_args(argv)
     _bench.defaults(args, blocks=(10, 2), block_length=(40, 20), repeats=(3, 1))
     args.subset = args.subset or args.quick
-    res_dir, fig_dir = _bench.output_dirs(args)
-    # a private, empty engine cache: the compile is measured, not loaded from an earlier run
-    os.environ["PRBCAS_CACHE_DIR"] = tempfile.mkdtemp(prefix="prbcas_bench_cache_")
+    return args
 
+
+def _reference(loads, n_check: int) -> dict:
+    """The fine reference Mesh(64, 8) and its independent check by shooting on ``n_check`` loads."""
     beam = prbcas.Beam.ctr_inner_tube()
-    S, EI, k0 = beam.length, float(beam.EI(0.0)), float(beam.curvature(0.0))
-    loads = prbcas.LoadSet.polar(**_bench.CTR_LOADS)
-    if args.quick:
-        loads = loads.subset(np.arange(0, len(loads), 20))
-    W = loads.wrenches
-    N = len(loads)
-    order = continuation_order(W)
-    print(f"CTR inner tube, {N} loads; machine: {_bench.machine()}")
-
-    # fine reference, and its independent check by shooting
+    S, EI, k0, W = beam.length, float(beam.EI(0.0)), float(beam.curvature(0.0)), loads.wrenches
     t0 = time.perf_counter()
-    ref = prbcas.solve_beams(prbcas.Beam.ctr_inner_tube(), loads, mesh=Mesh(64, 8), compiled=False)
+    ref = prbcas.solve_beams(beam, loads, mesh=Mesh(64, 8), compiled=False)
     t_ref = time.perf_counter() - t0
     assert ref.success.all()
-    check = np.linspace(0, N - 1, 6 if args.quick else 24).astype(int)
+    check = np.linspace(0, len(loads) - 1, n_check).astype(int)
     shoot = np.array([shooting_tip(W[q], EI, k0, S, float(ref.moment([0.0])[q, 0])) for q in check])
     ref_vs_shoot = float(np.abs(shoot[:, :2] - ref.tips[check, :2]).max() / S)
     print(f"reference Mesh(64, 8): {t_ref:.2f} s; vs shooting on {check.size} loads: {ref_vs_shoot:.2e}·S")
+    return {"ref": ref, "t_ref": t_ref, "ref_vs_shoot": ref_vs_shoot}
 
-    # prbcas batch engine: cold (building the Functions), then VM and compiled, best of repeats
+
+def _prbcas(loads, ref, repeats: int) -> dict:
+    """The batch engine: cold (building the Functions), then VM and compiled, best of ``repeats``."""
     fresh = prbcas.Beam.ctr_inner_tube()
+    S = fresh.length
     t0 = time.perf_counter()
     sol = prbcas.solve_beams(fresh, loads, compiled=False)
     t_cold = time.perf_counter() - t0
-    t_vm = min(_timed(lambda: prbcas.solve_beams(fresh, loads, compiled=False)) for _ in range(args.repeats))
+    t_vm = min(_timed(lambda: prbcas.solve_beams(fresh, loads, compiled=False)) for _ in range(repeats))
     eng = solvers_for(discretise(fresh)).engine
     t0 = time.perf_counter()
     compiled_ok = eng.use_compiled(build=True)
     t_compile = time.perf_counter() - t0
-    t_c = min(_timed(lambda: prbcas.solve_beams(fresh, loads, compiled=True)) for _ in range(args.repeats)) \
+    t_c = min(_timed(lambda: prbcas.solve_beams(fresh, loads, compiled=True)) for _ in range(repeats)) \
         if compiled_ok else float("nan")
     sol_c = prbcas.solve_beams(fresh, loads, compiled=compiled_ok)
-    err_prb = np.abs(sol.tips[:, :2] - ref.tips[:, :2]).max(axis=1) / S
-    err_prb_theta = float(np.abs(sol.tips[:, 2] - ref.tips[:, 2]).max())
-    vm_vs_c = float(np.abs(sol.Z - sol_c.Z).max())
+    return {"fresh": fresh, "sol": sol, "t_cold": t_cold, "t_vm": t_vm, "t_compile": t_compile, "t_c": t_c,
+            "err_prb": np.abs(sol.tips[:, :2] - ref.tips[:, :2]).max(axis=1) / S,
+            "err_prb_theta": float(np.abs(sol.tips[:, 2] - ref.tips[:, 2]).max()),
+            "vm_vs_c": float(np.abs(sol.Z - sol_c.Z).max())}
 
-    # the previous per-load loop
+
+def _loop(fresh, W, order, ref, sol) -> dict:
+    """The previous per-load loop, against the reference and the batch engine."""
     Z_loop, t_loop = rootfinder_loop(prbcas.Beam.ctr_inner_tube(), W[order])
-    col = discretise(fresh)
-    loop_tips = col.tips(Z_loop)
-    err_loop = float(np.abs(loop_tips[:, :2] - ref.tips[order, :2]).max() / S)
-    loop_vs_batch = float(np.abs(loop_tips - sol.tips[order]).max() / S)
+    loop_tips = discretise(fresh).tips(Z_loop)
+    S = fresh.length
+    return {"t_loop": t_loop, "err_loop": float(np.abs(loop_tips[:, :2] - ref.tips[order, :2]).max() / S),
+            "loop_vs_batch": float(np.abs(loop_tips - sol.tips[order]).max() / S)}
 
-    # solve_bvp on the subset (or everything), warm-started within each run
+
+def _bvp(W, order, ref, args) -> dict:
+    """solve_bvp on the subset (or everything), warm-started within each run of consecutive loads."""
+    beam = prbcas.Beam.ctr_inner_tube()
+    S, EI, k0 = beam.length, float(beam.EI(0.0)), float(beam.curvature(0.0))
     if not args.subset:
         runs = [order]
     else:
         L = args.block_length
-        starts = np.linspace(0, N - L, args.blocks).astype(int)
+        starts = np.linspace(0, len(W) - L, args.blocks).astype(int)
         runs = [order[a:a + L] for a in starts]
     subset = np.concatenate(runs)
-    bvp_tips, bvp_secs, bvp_nodes, bvp_ok = [], [], [], []
     t0 = time.perf_counter()
-    for run in runs:
-        tips, secs, nodes, ok = run_solve_bvp(W[run], EI, k0, S, args.tol)
-        bvp_tips.append(tips)
-        bvp_secs.append(secs)
-        bvp_nodes.append(nodes)
-        bvp_ok.append(ok)
+    results = [run_solve_bvp(W[run], EI, k0, S, args.tol) for run in runs]
     t_bvp_total = time.perf_counter() - t0
-    bvp_tips, bvp_secs = np.vstack(bvp_tips), np.concatenate(bvp_secs)
-    bvp_nodes, bvp_ok = np.concatenate(bvp_nodes), np.concatenate(bvp_ok)
-    err_bvp = np.abs(bvp_tips[:, :2] - ref.tips[subset, :2]).max(axis=1) / S
+    bvp_tips = np.vstack([r[0] for r in results])
+    return {"runs": runs, "subset": subset, "t_bvp_total": t_bvp_total,
+            "bvp_secs": np.concatenate([r[1] for r in results]), "bvp_nodes": np.concatenate([r[2] for r in results]),
+            "bvp_ok": np.concatenate([r[3] for r in results]),
+            "err_bvp": np.abs(bvp_tips[:, :2] - ref.tips[subset, :2]).max(axis=1) / S}
 
-    # prbcas on exactly the subset's loads too (same run structure: chunks of block_length)
-    sub_loads = loads.subset(subset)
-    chunk = len(runs[0]) if args.subset else None
-    t_sub_vm = min(_timed(lambda: prbcas.solve_beams(fresh, sub_loads, compiled=False, chunk_size=chunk))
-                   for _ in range(args.repeats))
 
-    per = {
-        "prbcas_vm": t_vm / N,
-        "prbcas_compiled": t_c / N,
-        "prbcas_vm_on_bvp_subset": t_sub_vm / subset.size,
-        "rootfinder_loop": t_loop / N,
-        "solve_bvp": float(bvp_secs.mean()),
-    }
-    ratio_vm = per["solve_bvp"] / per["prbcas_vm"]
-    ratio_c = per["solve_bvp"] / per["prbcas_compiled"]
-    ratio_sub = per["solve_bvp"] / per["prbcas_vm_on_bvp_subset"]
-    data = {
+def _data(r: dict, N: int, args) -> dict:
+    """The JSON document of the run from the measurements ``r``."""
+    runs, subset, bvp_secs, bvp_nodes = r["runs"], r["subset"], r["bvp_secs"], r["bvp_nodes"]
+    per = r["per"]
+    return {
         "machine": _bench.machine(),
         "n_loads": N,
         "solve_bvp_loads": int(subset.size),
         "solve_bvp_subset": ("all loads, one warm-started sweep" if not args.subset
                              else f"{len(runs)} runs of {len(runs[0])} consecutive loads"),
         "solve_bvp_tol": args.tol,
-        "seconds": {"reference_64x8": t_ref, "prbcas_cold_first_call": t_cold, "prbcas_vm": t_vm,
-                    "prbcas_compile_once": t_compile, "prbcas_compiled": t_c, "rootfinder_loop": t_loop,
-                    "solve_bvp_subset_total": t_bvp_total},
+        "seconds": {"reference_64x8": r["t_ref"], "prbcas_cold_first_call": r["t_cold"], "prbcas_vm": r["t_vm"],
+                    "prbcas_compile_once": r["t_compile"], "prbcas_compiled": r["t_c"], "rootfinder_loop": r["t_loop"],
+                    "solve_bvp_subset_total": r["t_bvp_total"]},
         "per_load_seconds": per,
-        "ratio_solve_bvp_over_prbcas_vm": ratio_vm,
-        "ratio_solve_bvp_over_prbcas_compiled": ratio_c,
-        "ratio_solve_bvp_over_prbcas_vm_same_loads": ratio_sub,
-        "ratio_rootfinder_loop_over_prbcas_vm": t_loop / t_vm,
-        "ratio_rootfinder_loop_over_prbcas_compiled": t_loop / t_c,
-        "tip_error_over_S": {"prbcas_max": float(err_prb.max()), "prbcas_theta_max_rad": err_prb_theta,
-                              "solve_bvp_max": float(err_bvp.max()), "rootfinder_loop_max": err_loop,
-                              "reference_vs_shooting": ref_vs_shoot},
-        "prbcas_vm_vs_compiled_max_dz": vm_vs_c,
-        "rootfinder_loop_vs_batch_tip_over_S": loop_vs_batch,
-        "prbcas_failed": int(sol.n_failed),
-        "solve_bvp_failed": int((~bvp_ok).sum()),
+        "ratio_solve_bvp_over_prbcas_vm": per["solve_bvp"] / per["prbcas_vm"],
+        "ratio_solve_bvp_over_prbcas_compiled": per["solve_bvp"] / per["prbcas_compiled"],
+        "ratio_solve_bvp_over_prbcas_vm_same_loads": per["solve_bvp"] / per["prbcas_vm_on_bvp_subset"],
+        "ratio_rootfinder_loop_over_prbcas_vm": r["t_loop"] / r["t_vm"],
+        "ratio_rootfinder_loop_over_prbcas_compiled": r["t_loop"] / r["t_c"],
+        "tip_error_over_S": {"prbcas_max": float(r["err_prb"].max()), "prbcas_theta_max_rad": r["err_prb_theta"],
+                              "solve_bvp_max": float(r["err_bvp"].max()), "rootfinder_loop_max": r["err_loop"],
+                              "reference_vs_shooting": r["ref_vs_shoot"]},
+        "prbcas_vm_vs_compiled_max_dz": r["vm_vs_c"],
+        "rootfinder_loop_vs_batch_tip_over_S": r["loop_vs_batch"],
+        "prbcas_failed": int(r["sol"].n_failed),
+        "solve_bvp_failed": int((~r["bvp_ok"]).sum()),
         "solve_bvp_nodes": {"median": float(np.median(bvp_nodes)), "max": int(bvp_nodes.max())},
         "solve_bvp_per_load_ms": {"median": float(np.median(bvp_secs) * 1e3),
                                   "p90": float(np.percentile(bvp_secs, 90) * 1e3),
                                   "max": float(bvp_secs.max() * 1e3)},
     }
+
+
+def _markdown(data: dict, r: dict, N: int, tol: float) -> str:
+    per, subset, err_prb = r["per"], r["subset"], r["err_prb"]
     vm = per["prbcas_vm"]
     rows = [
         ("prbcas batch, CasADi VM", N, vm * 1e6, err_prb.max(), 1.0),
         ("prbcas batch, compiled C", N, per["prbcas_compiled"] * 1e6, err_prb.max(), vm / per["prbcas_compiled"]),
         ("prbcas batch, VM, solve_bvp's loads", subset.size, per["prbcas_vm_on_bvp_subset"] * 1e6,
          err_prb[subset].max(), vm / per["prbcas_vm_on_bvp_subset"]),
-        ("per-load rootfinder loop (before)", N, per["rootfinder_loop"] * 1e6, err_loop, vm / per["rootfinder_loop"]),
-        (f"scipy solve_bvp (tol {args.tol:g})", subset.size, per["solve_bvp"] * 1e6, err_bvp.max(),
+        ("per-load rootfinder loop (before)", N, per["rootfinder_loop"] * 1e6, r["err_loop"],
+         vm / per["rootfinder_loop"]),
+        (f"scipy solve_bvp (tol {tol:g})", subset.size, per["solve_bvp"] * 1e6, r["err_bvp"].max(),
          vm / per["solve_bvp"]),
     ]
-    md = ("### Continuum throughput, CTR inner tube (V-B), measured in one run\n\n"
-          + _bench.table(["solver", "loads", "µs per load", "max tip error / S", "speed vs prbcas VM"], rows)
-          + f"\n- **solve_bvp / prbcas: {ratio_vm:.0f}× (VM), {ratio_c:.0f}× (compiled)**, on the same loads "
-            f"{ratio_sub:.0f}× (VM); both below {TIP_TARGET:g}·S in tip position against Mesh(64, 8) "
-            f"(which agrees with DOP853 shooting to {ref_vs_shoot:.1e}·S).\n"
-          + f"- The batch engine is {t_loop / t_vm:.1f}× (VM) / {t_loop / t_c:.1f}× (compiled) faster than the "
-            f"per-load rootfinder loop it replaces; their tips agree to {loop_vs_batch:.1e}·S.\n"
-          + f"- solve_bvp ran on {data['solve_bvp_subset']} ({subset.size} loads, {t_bvp_total:.1f} s): "
-            f"median {data['solve_bvp_per_load_ms']['median']:.2f} ms, 90th percentile "
-            f"{data['solve_bvp_per_load_ms']['p90']:.2f} ms, max {data['solve_bvp_per_load_ms']['max']:.1f} ms "
-            "per load; "
-            f"{data['solve_bvp_failed']} failed.\n"
-          + f"- prbcas: first call {t_cold:.2f} s (building the CasADi Functions included); one-off compile "
-            f"{t_compile:.2f} s (into an empty cache; later runs load it); VM and compiled results differ by "
-            f"{vm_vs_c:.1e} rad at most.\n"
-          + f"- Load average during the run: {data['machine']['load_average']} on {os.cpu_count()} cores "
-            "(the ratios are measured side by side).\n")
-    _bench.write(res_dir, "continuum_throughput", data, md)
-    _figure(per, err_prb, err_bvp, bvp_secs, subset, args.tol, fig_dir)
+    t_loop, t_vm, t_c = r["t_loop"], r["t_vm"], r["t_c"]
+    ms = data["solve_bvp_per_load_ms"]
+    return ("### Continuum throughput, CTR inner tube (V-B), measured in one run\n\n"
+            + _bench.table(["solver", "loads", "µs per load", "max tip error / S", "speed vs prbcas VM"], rows)
+            + f"\n- **solve_bvp / prbcas: {data['ratio_solve_bvp_over_prbcas_vm']:.0f}× (VM), "
+              f"{data['ratio_solve_bvp_over_prbcas_compiled']:.0f}× (compiled)**, on the same loads "
+              f"{data['ratio_solve_bvp_over_prbcas_vm_same_loads']:.0f}× (VM); both below {TIP_TARGET:g}·S in tip "
+              f"position against Mesh(64, 8) (which agrees with DOP853 shooting to {r['ref_vs_shoot']:.1e}·S).\n"
+            + f"- The batch engine is {t_loop / t_vm:.1f}× (VM) / {t_loop / t_c:.1f}× (compiled) faster than the "
+              f"per-load rootfinder loop it replaces; their tips agree to {r['loop_vs_batch']:.1e}·S.\n"
+            + f"- solve_bvp ran on {data['solve_bvp_subset']} ({subset.size} loads, {r['t_bvp_total']:.1f} s): "
+              f"median {ms['median']:.2f} ms, 90th percentile {ms['p90']:.2f} ms, max {ms['max']:.1f} ms per load; "
+              f"{data['solve_bvp_failed']} failed.\n"
+            + f"- prbcas: first call {r['t_cold']:.2f} s (building the CasADi Functions included); one-off compile "
+              f"{r['t_compile']:.2f} s (into an empty cache; later runs load it); VM and compiled results differ by "
+              f"{r['vm_vs_c']:.1e} rad at most.\n"
+            + f"- Load average during the run: {data['machine']['load_average']} on {os.cpu_count()} cores "
+              "(the ratios are measured side by side).\n")
+
+
+def main(argv=None):
+    args = _arguments(argv)
+    res_dir, fig_dir = _bench.output_dirs(args)
+    # a private, empty engine cache: the compile is measured, not loaded from an earlier run
+    os.environ["PRBCAS_CACHE_DIR"] = tempfile.mkdtemp(prefix="prbcas_bench_cache_")
+    loads = prbcas.LoadSet.polar(**_bench.CTR_LOADS)
+    if args.quick:
+        loads = loads.subset(np.arange(0, len(loads), 20))
+    W, N = loads.wrenches, len(loads)
+    order = continuation_order(W)
+    print(f"CTR inner tube, {N} loads; machine: {_bench.machine()}")
+    r = _reference(loads, 6 if args.quick else 24)
+    r.update(_prbcas(loads, r["ref"], args.repeats))
+    r.update(_loop(r["fresh"], W, order, r["ref"], r["sol"]))
+    r.update(_bvp(W, order, r["ref"], args))
+    # prbcas on exactly the subset's loads too (same run structure: chunks of block_length)
+    sub_loads = loads.subset(r["subset"])
+    chunk = len(r["runs"][0]) if args.subset else None
+    t_sub_vm = min(_timed(lambda: prbcas.solve_beams(r["fresh"], sub_loads, compiled=False, chunk_size=chunk))
+                   for _ in range(args.repeats))
+    r["per"] = {"prbcas_vm": r["t_vm"] / N, "prbcas_compiled": r["t_c"] / N,
+                "prbcas_vm_on_bvp_subset": t_sub_vm / r["subset"].size, "rootfinder_loop": r["t_loop"] / N,
+                "solve_bvp": float(r["bvp_secs"].mean())}
+    data = _data(r, N, args)
+    _bench.write(res_dir, "continuum_throughput", data, _markdown(data, r, N, args.tol))
+    _figure(r["per"], r["err_prb"], r["err_bvp"], r["bvp_secs"], r["subset"], args.tol, fig_dir)
 
 
 def _timed(fn):

@@ -45,28 +45,17 @@ def _time(fn, repeats):
     return best, out
 
 
-def main(argv=None):
-    ap = C.parser(__doc__, __spec__)
-    ap.add_argument("--max-loads", type=int, help="largest N (default 100000; --quick 1000)")
-    ap.add_argument("--n-loads", type=int, help="loads for the scan over n, every k-th of 6820 (default 6820; "
-                    "--quick 682)")
-    ap.add_argument("--workers", type=int, default=2)
-    args = ap.parse_args(argv)
-    res_dir, fig_dir = _bench.output_dirs(args)
-    _bench.defaults(args, max_loads=(100000, 1000), n_loads=(6820, 682))
-    dofs = tuple(n for n in DOFS if n <= 10) if args.quick else DOFS
-
-    beam = prbcas.Beam.ctr_inner_tube()
-    prbcas.solve_beams(beam, prbcas.LoadSet.polar(f=(0, 0.0075, 3), psi=(0, 6, 3), m=(0, 0.2, 3)), compiled=True)
+def _against_N(beam, max_loads: int, workers: int) -> tuple[list, float]:
+    """The rows against N (solve VM, compiled, on processes; fit and evaluate n = 3) and the pool start-up."""
     rows_N = []
     t0 = time.perf_counter()
-    pool = prbcas.ProcessExecutor(max_workers=args.workers)
-    pool.map(_warm, [None] * args.workers)
+    pool = prbcas.ProcessExecutor(max_workers=workers)
+    pool.map(_warm, [None] * workers)
     t_pool = time.perf_counter() - t0
     for a, b, c in GRIDS:
         loads = prbcas.LoadSet.polar(f=(0, 0.0075, a), psi=(0, 2 * np.pi, b), m=(0, 0.2, c))
         N = len(loads)
-        if N > args.max_loads:
+        if N > max_loads:
             break
         reps = 3 if N <= 3000 else 1
         t_vm, _ = _time(lambda ls=loads: prbcas.solve_beams(beam, ls, compiled=False), reps)
@@ -90,11 +79,11 @@ def main(argv=None):
               f"evaluate {t_eval:.3f} s, failed {r['failed']}, peak RSS {r['peak_rss_MB']:.0f} MB", flush=True)
         del sol
     pool.close()
+    return rows_N, t_pool
 
-    # against n, from one solution
-    loads = prbcas.LoadSet.polar(**_bench.CTR_LOADS)
-    step = max(1, round(len(loads) / args.n_loads))
-    loads = loads.subset(np.arange(0, len(loads), step))
+
+def _against_n(beam, loads, dofs) -> list:
+    """The rows against n: fit_prb and evaluate from one solution of ``loads``."""
     sol = prbcas.solve_beams(beam, loads)
     rows_n = []
     for n in dofs:
@@ -107,6 +96,27 @@ def main(argv=None):
         rows_n.append({"n": n, "fit": t_fit, "evaluate": t_eval, "e_x": e["e_x"],
                        "failed_equilibrium": e["n_failed_equilibrium"]})
         print(f"n={n:3d}: fit {t_fit:.3f} s, evaluate {t_eval:.3f} s", flush=True)
+    return rows_n
+
+
+def main(argv=None):
+    ap = C.parser(__doc__, __spec__)
+    ap.add_argument("--max-loads", type=int, help="largest N (default 100000; --quick 1000)")
+    ap.add_argument("--n-loads", type=int, help="loads for the scan over n, every k-th of 6820 (default 6820; "
+                    "--quick 682)")
+    ap.add_argument("--workers", type=int, default=2)
+    args = ap.parse_args(argv)
+    res_dir, fig_dir = _bench.output_dirs(args)
+    _bench.defaults(args, max_loads=(100000, 1000), n_loads=(6820, 682))
+    dofs = tuple(n for n in DOFS if n <= 10) if args.quick else DOFS
+
+    beam = prbcas.Beam.ctr_inner_tube()
+    prbcas.solve_beams(beam, prbcas.LoadSet.polar(f=(0, 0.0075, 3), psi=(0, 6, 3), m=(0, 0.2, 3)), compiled=True)
+    rows_N, t_pool = _against_N(beam, args.max_loads, args.workers)
+    loads = prbcas.LoadSet.polar(**_bench.CTR_LOADS)
+    step = max(1, round(len(loads) / args.n_loads))
+    loads = loads.subset(np.arange(0, len(loads), step))
+    rows_n = _against_n(beam, loads, dofs)
 
     big = [r for r in rows_N if r["N"] >= 1000]
     slopes = {}
@@ -117,27 +127,30 @@ def main(argv=None):
     nn = [r for r in rows_n if r["n"] >= 10]
     slopes_n = {k: float(np.polyfit(np.log([r["n"] for r in nn]), np.log([r[k] for r in nn]), 1)[0])
                 for k in ("fit", "evaluate")} if len(nn) >= 2 else {}
-
-    md = ("### Scaling with the number of loads N (CTR inner tube, V-B ranges)\n\n"
-          + _bench.table(["N", "solve VM s", "solve compiled s", f"solve compiled, {args.workers} processes s",
-                          "µs/load (compiled)", "Newton it./load", "fit n=3 s", "evaluate n=3 s", "failed",
-                          "Z MB", "peak RSS MB"],
-                         [(r["N"], r["solve_vm"], r["solve_compiled"], r["solve_processes"],
-                           r["solve_compiled"] / r["N"] * 1e6, r["mean_newton_iterations"], r["fit_n3"],
-                           r["evaluate_n3"], r["failed"], r["Z_MB"], r["peak_rss_MB"]) for r in rows_N])
-          + "\nLog-log slope of time against N for N >= 1000 (1 = linear): "
-          + ", ".join(f"{k} {v:.3f}" for k, v in slopes.items())
-          + f". Process pool start-up ({args.workers} workers, spawn, excluded above): {t_pool:.2f} s; the "
-            "process results are checked identical to the serial ones.\n\n"
-          + f"### Scaling with the DoF n ({len(loads)} loads, one continuum solution)\n\n"
-          + _bench.table(["n", "fit_prb s", "evaluate s", "e_x %", "failed equilibria"],
-                         [(r["n"], r["fit"], r["evaluate"], r["e_x"], r["failed_equilibrium"]) for r in rows_n])
-          + "\nLog-log slope against n for n >= 10: " + ", ".join(f"{k} {v:.2f}" for k, v in slopes_n.items())
-          + f"\n\nMachine: {_bench.machine()} (the load average says how busy it was).\n")
     data = {"machine": _bench.machine(), "against_N": rows_N, "against_n": rows_n, "slopes_N": slopes,
             "slopes_n": slopes_n, "pool_startup_s": t_pool, "n_loads_for_n_scan": len(loads)}
-    _bench.write(res_dir, "scaling", data, md)
+    _bench.write(res_dir, "scaling", data, _markdown(data, args.workers))
     _figure(rows_N, rows_n, args.workers, len(loads), fig_dir)
+
+
+def _markdown(d: dict, workers: int) -> str:
+    rows_N, rows_n = d["against_N"], d["against_n"]
+    return ("### Scaling with the number of loads N (CTR inner tube, V-B ranges)\n\n"
+            + _bench.table(["N", "solve VM s", "solve compiled s", f"solve compiled, {workers} processes s",
+                            "µs/load (compiled)", "Newton it./load", "fit n=3 s", "evaluate n=3 s", "failed",
+                            "Z MB", "peak RSS MB"],
+                           [(r["N"], r["solve_vm"], r["solve_compiled"], r["solve_processes"],
+                             r["solve_compiled"] / r["N"] * 1e6, r["mean_newton_iterations"], r["fit_n3"],
+                             r["evaluate_n3"], r["failed"], r["Z_MB"], r["peak_rss_MB"]) for r in rows_N])
+            + "\nLog-log slope of time against N for N >= 1000 (1 = linear): "
+            + ", ".join(f"{k} {v:.3f}" for k, v in d["slopes_N"].items())
+            + f". Process pool start-up ({workers} workers, spawn, excluded above): {d['pool_startup_s']:.2f} s; the "
+              "process results are checked identical to the serial ones.\n\n"
+            + f"### Scaling with the DoF n ({d['n_loads_for_n_scan']} loads, one continuum solution)\n\n"
+            + _bench.table(["n", "fit_prb s", "evaluate s", "e_x %", "failed equilibria"],
+                           [(r["n"], r["fit"], r["evaluate"], r["e_x"], r["failed_equilibrium"]) for r in rows_n])
+            + "\nLog-log slope against n for n >= 10: " + ", ".join(f"{k} {v:.2f}" for k, v in d["slopes_n"].items())
+            + f"\n\nMachine: {_bench.machine()} (the load average says how busy it was).\n")
 
 
 def _warm(_):

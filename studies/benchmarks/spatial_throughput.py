@@ -95,6 +95,64 @@ def start_residuals(rod, loads, sol):
     return float(np.median(plain)), float(np.median(predicted)), len(plain)
 
 
+def newton_sweeps(rod, sets: dict, repeats: int) -> tuple[dict, list, dict]:
+    """Every Newton-sweep variant on every load set: the default's solutions per set, table rows, data."""
+    S = rod.length
+    pairs, pred_rows, pred_data = {}, [], {}
+    first, last = list(VARIANTS)[0], list(VARIANTS)[-1]
+    for name, L in sets.items():
+        sols, best, fact = sweep_variants(rod, L, repeats)
+        pairs[name] = sols
+        r_plain, r_pred, n_pred = start_residuals(rod, L, sols[last])
+        n = len(L)
+        pred_data[name] = {"n_loads": n, "start_residual_median_previous": r_plain,
+                           "start_residual_median_predicted": r_pred, "loads_predicted": n_pred, "variants": {}}
+        for k, b in sols.items():
+            both = sols[first].success & b.success
+            gap = float(np.abs(sols[first].tip_positions[both] - b.tip_positions[both]).max() / S)
+            if not gap <= 1e-10:
+                raise RuntimeError(f"{name}, {k}: tips differ from the original sweep by {gap:.3g}·S (> 1e-10·S)")
+            pred_rows.append([name, n, k, f"{b.iterations.mean():.3f}", f"{fact[k]:.3f}", 1e3 * best[k] / n,
+                              f"{(best[first] / best[k]):.2f}", int(b.n_failed), f"{gap:.2g}" if k != first else "—"])
+            pred_data[name]["variants"][k] = {"iterations_mean": float(b.iterations.mean()),
+                                              "factorisations_per_load": fact[k], "ms_per_load": 1e3 * best[k] / n,
+                                              "failed": int(b.n_failed), "tip_gap_over_S": gap}
+    return {name: sols[last] for name, sols in pairs.items()}, pred_rows, pred_data
+
+
+def _markdown(rows, pred_rows, d: dict, args) -> str:
+    N, n_sh, n_ip = d["n_loads"], d["shooting_loads"], d["ipopt_loads"]
+    t_newton = d["newton_s"]
+    return ("### Spatial throughput: CTR inner tube, per load\n\n"
+            + _bench.table(["solver", "loads", "ms per load", "failed", "max tip diff vs Newton / S"], rows)
+            + f"\nShooting / Newton per-load time ratio: {(d['shooting_s'] / n_sh) / (t_newton / N):.3g}; IPOPT / "
+              f"Newton: {(d['ipopt_s'] / n_ip) / (t_newton / N):.3g}. One-off build of the CasADi Functions and the "
+              f"unloaded solve: {d['build_s']:.2f} s (not in the per-load times). Shooting 'failed' counts loads "
+              f"whose root residual |m(S) − M| exceeds 1e-9 N·mm.\n\n"
+            + "### Newton sweep: before and after\n\n"
+            + _bench.table(["load set", "loads", "Newton sweep", "iterations / load", "Jacobian factorisations / load",
+                            "ms per load", "speed-up vs before", "failed", "max tip diff vs before / S"], pred_rows)
+            + f"\nAll variants in the same run on the same loads, interleaved {args.repeats} times (best time kept), "
+              "answers checked against the original sweep (to 1e-10·S, else the benchmark stops). Iterations are "
+              "as each solution reports them (CasADi's rootfinder counts its Jacobian evaluations including the "
+              "final converged check; the block Newton counts its steps, chord steps with a kept factorisation "
+              "included), fallbacks included. 'spherical' is the load set above (force magnitudes 0, 3.75, "
+              f"7.5 mN along {args.directions} directions × moments 0 / 0.2 N·mm about ±x, ±y, ±z); 'radial rays' "
+              f"is 15 force magnitudes up to 7.5 mN along each of the {args.directions} directions, no moment, so "
+              "that consecutive loads mostly lie on straight lines, where the secant is exact to first order.\n\n"
+              "Secant predictor: median start residual ‖G‖∞ over the loads where it applies (γ > 0), from the "
+            + "; ".join(f"{k}: previous solution {v['start_residual_median_previous']:.2g}, predicted "
+                        f"{v['start_residual_median_predicted']:.2g} ({v['loads_predicted']} loads)"
+                        for k, v in d["predictor"].items())
+            + f". Newton stops at ‖G‖∞ <= {RodOptions().newton_abstol:g}; with a fresh Jacobian at every step "
+              "(CasADi's rootfinder) it needs two steps and a final check from a start residual of 1e-4 as from "
+              "1e-6 (quadratic convergence), so the prediction saves it an iteration only where it brings the "
+              "start residual near 1e-7, i.e. on much finer load steps. The block Newton's chord steps converge "
+              "linearly, so there a better start saves steps. The time goes into factorising the Jacobian: the "
+              "block Newton factorises it by elimination along the rod (K dense 7(d+1) blocks) and keeps the "
+              "factorisation from load to load.\n")
+
+
 def main(argv=None):
     ap = C.parser(__doc__, __spec__)
     ap.add_argument("--directions", type=int, help="force directions of the load set (default 14; --quick 6)")
@@ -118,27 +176,9 @@ def main(argv=None):
     t0 = time.perf_counter()
     solve_rod(rod, np.zeros(6))  # builds the collocation, IPOPT and Newton Functions, solves w = 0
     build = time.perf_counter() - t0
-    pairs, pred_rows, pred_data = {}, [], {}
-    first, last = list(VARIANTS)[0], list(VARIANTS)[-1]
-    for name, L in sets.items():
-        sols, best, fact = sweep_variants(rod, L, args.repeats)
-        pairs[name] = sols
-        r_plain, r_pred, n_pred = start_residuals(rod, L, sols[last])
-        n = len(L)
-        pred_data[name] = {"n_loads": n, "start_residual_median_previous": r_plain,
-                           "start_residual_median_predicted": r_pred, "loads_predicted": n_pred, "variants": {}}
-        for k, b in sols.items():
-            both = sols[first].success & b.success
-            gap = float(np.abs(sols[first].tip_positions[both] - b.tip_positions[both]).max() / S)
-            if not gap <= 1e-10:
-                raise RuntimeError(f"{name}, {k}: tips differ from the original sweep by {gap:.3g}·S (> 1e-10·S)")
-            pred_rows.append([name, n, k, f"{b.iterations.mean():.3f}", f"{fact[k]:.3f}", 1e3 * best[k] / n,
-                              f"{(best[first] / best[k]):.2f}", int(b.n_failed), f"{gap:.2g}" if k != first else "—"])
-            pred_data[name]["variants"][k] = {"iterations_mean": float(b.iterations.mean()),
-                                              "factorisations_per_load": fact[k], "ms_per_load": 1e3 * best[k] / n,
-                                              "failed": int(b.n_failed), "tip_gap_over_S": gap}
-    batch = pairs["spherical"][last]
-    t_newton = len(loads) * pred_data["spherical"]["variants"][last]["ms_per_load"] / 1e3
+    defaults, pred_rows, pred_data = newton_sweeps(rod, sets, args.repeats)
+    batch = defaults["spherical"]
+    t_newton = len(loads) * pred_data["spherical"]["variants"][list(VARIANTS)[-1]]["ms_per_load"] / 1e3
 
     sub = order[:: args.ipopt_stride]
     t0 = time.perf_counter()
@@ -159,40 +199,12 @@ def main(argv=None):
         ["SciPy shooting (DOP853 rtol 1e-10 + root)", len(shot), 1e3 * t_shoot / len(shot),
          int((res_sh > 1e-9).sum()), f"{diff_sh:.2g}"],
     ]
-    md = ("### Spatial throughput: CTR inner tube, per load\n\n"
-          + _bench.table(["solver", "loads", "ms per load", "failed", "max tip diff vs Newton / S"], rows)
-          + f"\nShooting / Newton per-load time ratio: {(t_shoot / len(shot)) / (t_newton / N):.3g}; IPOPT / "
-            f"Newton: {(t_ipopt / len(sub)) / (t_newton / N):.3g}. One-off build of the CasADi Functions and the "
-            f"unloaded solve: {build:.2f} s (not in the per-load times). Shooting 'failed' counts loads "
-            f"whose root residual |m(S) − M| exceeds 1e-9 N·mm.\n\n"
-          + "### Newton sweep: before and after\n\n"
-          + _bench.table(["load set", "loads", "Newton sweep", "iterations / load", "Jacobian factorisations / load",
-                          "ms per load", "speed-up vs before", "failed", "max tip diff vs before / S"], pred_rows)
-          + f"\nAll variants in the same run on the same loads, interleaved {args.repeats} times (best time kept), "
-            "answers checked against the original sweep (to 1e-10·S, else the benchmark stops). Iterations are "
-            "as each solution reports them (CasADi's rootfinder counts its Jacobian evaluations including the "
-            "final converged check; the block Newton counts its steps, chord steps with a kept factorisation "
-            "included), fallbacks included. 'spherical' is the load set above (force magnitudes 0, 3.75, "
-            f"7.5 mN along {args.directions} directions × moments 0 / 0.2 N·mm about ±x, ±y, ±z); 'radial rays' "
-            f"is 15 force magnitudes up to 7.5 mN along each of the {args.directions} directions, no moment, so "
-            "that consecutive loads mostly lie on straight lines, where the secant is exact to first order.\n\n"
-            "Secant predictor: median start residual ‖G‖∞ over the loads where it applies (γ > 0), from the "
-            + "; ".join(f"{k}: previous solution {v['start_residual_median_previous']:.2g}, predicted "
-                        f"{v['start_residual_median_predicted']:.2g} ({v['loads_predicted']} loads)"
-                        for k, v in pred_data.items())
-          + f". Newton stops at ‖G‖∞ <= {RodOptions().newton_abstol:g}; with a fresh Jacobian at every step "
-            "(CasADi's rootfinder) it needs two steps and a final check from a start residual of 1e-4 as from "
-            "1e-6 (quadratic convergence), so the prediction saves it an iteration only where it brings the "
-            "start residual near 1e-7, i.e. on much finer load steps. The block Newton's chord steps converge "
-            "linearly, so there a better start saves steps. The time goes into factorising the Jacobian: the "
-            "block Newton factorises it by elimination along the rod (K dense 7(d+1) blocks) and keeps the "
-            "factorisation from load to load.\n")
     data = {"machine": _bench.machine(), "n_loads": N, "build_s": build, "newton_s": t_newton,
             "ipopt_s": t_ipopt, "ipopt_loads": len(sub), "shooting_s": t_shoot, "shooting_loads": len(shot),
             "max_tip_diff_shooting_over_S": diff_sh, "max_tip_diff_ipopt_over_S": diff_ip,
             "newton_failed": int(batch.n_failed), "shooting_max_root_residual": float(res_sh.max()),
             "predictor": pred_data}
-    _bench.write(res_dir, "spatial_throughput", data, md)
+    _bench.write(res_dir, "spatial_throughput", data, _markdown(rows, pred_rows, data, args))
     return data
 
 
