@@ -16,7 +16,7 @@ the same continuation order (:func:`prbcas.spatial.solve.continuation_order`):
   'hybr' on m(0), warm-started from the previous load's m(0)), :mod:`studies.benchmarks._shooting`.
 
 Cross-check: the largest tip-position difference between prbcas and shooting over all loads, and
-between the Newton and IPOPT tips. ``--quick``: 6 directions (49 loads), one repeat, IPOPT on every
+between the Newton and IPOPT tips. ``--quick``: 6 directions (91 loads), one repeat, IPOPT on every
 20th load and shooting on every 5th.
 
 Run: ``python -m studies.benchmarks.spatial_throughput [--quick] [--out DIR] [--directions 14]
