@@ -20,24 +20,21 @@ tests/io/test_robotics.py at scale): ``studies/results/mujoco_ctr_agreement.{csv
 
 Writes ``studies/results/mujoco_ctr.{csv,md}``, the exported model ``studies/results/mujoco_ctr_prb_n{N}.xml``
 (open it with ``python -m mujoco.viewer --mjcf=...``) and ``figures/mujoco_ctr.png``.
-Run ``python studies/mujoco_example.py [--quick]`` (needs the ``robotics`` extra).
+Run ``python -m studies.mujoco_example [--quick] [--out DIR]`` (needs the ``robotics`` extra).
 """
 
 from __future__ import annotations
 
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-import _common as C  # noqa: E402
-import paper_values as P  # noqa: E402
-
-import prbcas  # noqa: E402
-from prbcas import plotting  # noqa: E402
+import prbcas
+from prbcas import plotting
+from studies import _common as C
+from studies import _tables as T
+from studies import paper_values as P
 
 NAME = "mujoco_ctr"
 #: Relaxation time of the joint damping, d_i = k_i·TAU_D (s), and the MuJoCo time step (s).
@@ -160,11 +157,67 @@ def figure(beam, cases, dofs, out_path):
     fig.legend(handles, labels, loc="outside lower center", ncol=3, fontsize=8.5)
     fig.suptitle("CTR inner tube under a tip force: continuum, prbcas PRB equilibrium and the exported\n"
                  "MJCF settled in MuJoCo (damped dynamics from the unloaded shape)", fontsize=10)
-    plotting.save(fig, out_path)
+    C.save_figure(fig, out_path)
 
 
-def main(quick: bool = False, progress: bool = True) -> dict:
-    """Fit, export, simulate and compare; write the table, the MJCF and the figure; return a summary."""
+def simulate_cases(mujoco, beam, models: dict, dofs, progress: bool) -> tuple[dict, list]:
+    """Every model under each force of Fig. 3: continuum, prbcas equilibrium and settled MuJoCo chain.
+
+    Returns
+    -------
+    (dict (f, n) → {"continuum", "prb_points", "mujoco"}, list of the table's rows)
+    """
+    psi = np.deg2rad(P.FIG3_ANGLE_DEG)
+    cases, rows = {}, []
+    for f in P.FIG3_FORCES_N:
+        w = np.array([f * np.cos(psi), f * np.sin(psi), 0.0])
+        cs = prbcas.solve_beam(beam, w)
+        if not cs.success:
+            raise RuntimeError(f"continuum solve failed for {w}: {cs.status}")
+        for n in dofs:
+            model = models[n]
+            eq = model.equilibrium(w)
+            sim = simulate(mujoco, model, w)
+            cases[(f, n)] = {"continuum": cs, "prb_points": model.joints(eq.phi) if eq.success else None,
+                             "mujoco": sim}
+            rows.append([n, 1000 * f, P.FIG3_ANGLE_DEG, *cs.tip, *eq.tip, *sim["tip"],
+                         bool(eq.success), bool(sim["settled"]),
+                         float(np.hypot(*(sim["tip"][:2] - eq.tip[:2]))),
+                         float(abs(wrap(sim["tip"][2] - eq.tip[2]))),
+                         float(np.abs(sim["qpos"] - eq.phi).max()),
+                         float(np.hypot(*(sim["tip"][:2] - cs.tip[:2]))),
+                         float(abs(wrap(sim["tip"][2] - cs.tip[2]))),
+                         sim["time"], sim["steps"], sim["max_qvel"]])
+            C.say(progress, f"  {1000 * f:g} mN, {n} DoF: |MuJoCo - PRB| = {rows[-1][14]:.2e} mm, "
+                            f"|MuJoCo - continuum| = {rows[-1][17]:.3g} mm, settled {sim['settled']} "
+                            f"after {sim['time']:.3f} s ({sim['wall']:.2f} s wall)")
+    return cases, rows
+
+
+def simulation_table(res_dir, rows, n_loads: int, quick: bool, versions: str) -> None:
+    """``mujoco_ctr``: the settled MuJoCo tips against prbcas's equilibria and the continuum."""
+    columns = ["dof", "f (mN)", "psi (deg)", "continuum x (mm)", "continuum y (mm)", "continuum theta (rad)",
+               "PRB x (mm)", "PRB y (mm)", "PRB theta (rad)", "MuJoCo x (mm)", "MuJoCo y (mm)",
+               "MuJoCo theta (rad)", "PRB equilibrium ok", "MuJoCo settled", "|p_MuJoCo - p_PRB| (mm)",
+               "|theta_MuJoCo - theta_PRB| (rad)", "max|q_MuJoCo - phi_PRB| (rad)",
+               "|p_MuJoCo - p_continuum| (mm)", "|theta_MuJoCo - theta_continuum| (rad)",
+               "simulated time (s)", "steps", "final max|qdot| (rad/s)"]
+    md_columns = ["DoF", "f (mN)", "MuJoCo tip x, y (mm)", "MuJoCo − PRB (mm)", "MuJoCo − PRB θ (rad)",
+                  "MuJoCo − continuum (mm)", "MuJoCo − continuum θ (rad)", "settled after (s)"]
+    md_rows = [[r[0], r[1], f"{r[9]:.4f}, {r[10]:.4f}", r[14], r[15], r[17], r[18],
+                f"{r[19]:.3f}" if r[13] else f"not settled ({r[19]:.1f})"] for r in rows]
+    T.write_table(res_dir, NAME, columns, rows,
+                  "CTR inner tube: the exported MJCF in MuJoCo vs prbcas's PRB equilibrium and the continuum model",
+                  f"Models fitted by Algorithm 2 on {n_loads} loads ({'quick ' if quick else ''}polar grid up to "
+                  f"7.5 mN, 200 mN·mm); loads of Fig. 3 (ψ = {P.FIG3_ANGLE_DEG:g}°). MuJoCo: massless chain "
+                  f"(regularising inertia), damping d = k·{TAU_D:g} s, implicitfast, time step {TIMESTEP:g} s, "
+                  f"from the unloaded shape until max|q̇| < {VEL_TOL:g} rad/s (limit {T_MAX:g} s); force at "
+                  f"the tip site by mj_applyFT each step. {versions}.",
+                  md_columns=md_columns, md_rows=md_rows)
+
+
+def main(quick: bool = False, progress: bool = True) -> int:
+    """Fit, export, simulate and compare; write the table, the MJCF and the figure; 0 when all settled."""
     import mujoco
 
     res_dir, fig_dir = C.output_dirs(quick)
@@ -179,57 +232,17 @@ def main(quick: bool = False, progress: bool = True) -> dict:
     with C.timed(timing, "fit"):
         models = dict(zip(dofs, prbcas.fit_prb(beam, loads, dof=dofs)))
     C.atomic_write_text(res_dir / f"{NAME}_prb_n{dofs[-1]}.xml", prbcas.to_mjcf(models[dofs[-1]]))
-    psi = np.deg2rad(P.FIG3_ANGLE_DEG)
-    cases, rows = {}, []
     with C.timed(timing, "solve_and_simulate"):
-        for f in P.FIG3_FORCES_N:
-            w = np.array([f * np.cos(psi), f * np.sin(psi), 0.0])
-            cs = prbcas.solve_beam(beam, w)
-            if not cs.success:
-                raise RuntimeError(f"continuum solve failed for {w}: {cs.status}")
-            for n in dofs:
-                model = models[n]
-                eq = model.equilibrium(w)
-                sim = simulate(mujoco, model, w)
-                cases[(f, n)] = {"continuum": cs, "prb_points": model.joints(eq.phi) if eq.success else None,
-                                 "mujoco": sim}
-                rows.append([n, 1000 * f, P.FIG3_ANGLE_DEG, *cs.tip, *eq.tip, *sim["tip"],
-                             bool(eq.success), bool(sim["settled"]),
-                             float(np.hypot(*(sim["tip"][:2] - eq.tip[:2]))),
-                             float(abs(wrap(sim["tip"][2] - eq.tip[2]))),
-                             float(np.abs(sim["qpos"] - eq.phi).max()),
-                             float(np.hypot(*(sim["tip"][:2] - cs.tip[:2]))),
-                             float(abs(wrap(sim["tip"][2] - cs.tip[2]))),
-                             sim["time"], sim["steps"], sim["max_qvel"]])
-                C.say(progress, f"  {1000 * f:g} mN, {n} DoF: |MuJoCo - PRB| = {rows[-1][14]:.2e} mm, "
-                                f"|MuJoCo - continuum| = {rows[-1][17]:.3g} mm, settled {sim['settled']} "
-                                f"after {sim['time']:.3f} s ({sim['wall']:.2f} s wall)")
-    columns = ["dof", "f (mN)", "psi (deg)", "continuum x (mm)", "continuum y (mm)", "continuum theta (rad)",
-               "PRB x (mm)", "PRB y (mm)", "PRB theta (rad)", "MuJoCo x (mm)", "MuJoCo y (mm)",
-               "MuJoCo theta (rad)", "PRB equilibrium ok", "MuJoCo settled", "|p_MuJoCo - p_PRB| (mm)",
-               "|theta_MuJoCo - theta_PRB| (rad)", "max|q_MuJoCo - phi_PRB| (rad)",
-               "|p_MuJoCo - p_continuum| (mm)", "|theta_MuJoCo - theta_continuum| (rad)",
-               "simulated time (s)", "steps", "final max|qdot| (rad/s)"]
-    md_columns = ["DoF", "f (mN)", "MuJoCo tip x, y (mm)", "MuJoCo − PRB (mm)", "MuJoCo − PRB θ (rad)",
-                  "MuJoCo − continuum (mm)", "MuJoCo − continuum θ (rad)", "settled after (s)"]
-    md_rows = [[r[0], r[1], f"{r[9]:.4f}, {r[10]:.4f}", r[14], r[15], r[17], r[18],
-                f"{r[19]:.3f}" if r[13] else f"not settled ({r[19]:.1f})"] for r in rows]
+        cases, rows = simulate_cases(mujoco, beam, models, dofs, progress)
     versions = f"mujoco {mujoco.__version__}, prbcas {prbcas.__version__}, casadi {__import__('casadi').__version__}"
-    C.write_table(res_dir, NAME, columns, rows,
-                  "CTR inner tube: the exported MJCF in MuJoCo vs prbcas's PRB equilibrium and the continuum model",
-                  f"Models fitted by Algorithm 2 on {len(loads)} loads ({'quick ' if quick else ''}polar grid up to "
-                  f"7.5 mN, 200 mN·mm); loads of Fig. 3 (ψ = {P.FIG3_ANGLE_DEG:g}°). MuJoCo: massless chain "
-                  f"(regularising inertia), damping d = k·{TAU_D:g} s, implicitfast, time step {TIMESTEP:g} s, "
-                  f"from the unloaded shape until max|q̇| < {VEL_TOL:g} rad/s (limit {T_MAX:g} s); force at "
-                  f"the tip site by mj_applyFT each step. {versions}.",
-                  md_columns=md_columns, md_rows=md_rows)
+    simulation_table(res_dir, rows, len(loads), quick, versions)
     import pinocchio as pin
 
     with C.timed(timing, "agreement"):
         agree = {n: agreement(mujoco, pin, models[n], loads, 100 if quick else 1000) for n in dofs}
     keys = ["tip_phi0_mm", "tip_phi0_rad", "n_loads", "n_equilibrium_failed", "balance_max_rel", "n_random",
             "jacobian_max_abs", "fk_max_mm", "fk_max_rad"]
-    C.write_table(res_dir, f"{NAME}_agreement",
+    T.write_table(res_dir, f"{NAME}_agreement",
                   ["dof", "MuJoCo tip at phi0 (mm)", "MuJoCo tip angle at phi0 (rad)", "loads",
                    "prbcas equilibrium failed", "max rel. |spring + J^T w| (MuJoCo)", "random configurations",
                    "max |J_Pinocchio - J_prbcas| (mm, rad)", "max FK position (mm)", "max FK angle (rad)"],
@@ -247,10 +260,9 @@ def main(quick: bool = False, progress: bool = True) -> dict:
                "max_mujoco_minus_prb_mm": max(r[14] for r in rows),
                "max_mujoco_minus_prb_rad": max(r[15] for r in rows),
                "all_settled": all(r[13] for r in rows), "all_prb_ok": all(r[12] for r in rows)}
-    C.write_json(res_dir / f"{NAME}.json", summary)
-    C.say(progress, f"[mujoco] done in {sum(timing.values()):.1f} s")
+    C.finish(res_dir, NAME, summary, progress, f"[mujoco] done in {sum(timing.values()):.1f} s")
     return 0 if summary["all_settled"] and summary["all_prb_ok"] else 1
 
 
 if __name__ == "__main__":
-    sys.exit(main(quick="--quick" in sys.argv[1:]))
+    sys.exit(C.run(main))

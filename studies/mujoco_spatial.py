@@ -20,28 +20,25 @@ MuJoCo's tip site and site Jacobian (times the right Jacobians J_r(φ_i)), MuJoC
 prbcas's equilibria, and Pinocchio's tip frame and frame Jacobian of the URDF (times dq/dφ).
 Writes ``studies/results/mujoco_spatial.{csv,md,json}``, ``studies/results/mujoco_spatial_agreement.{csv,md}``
 ``studies/results/mujoco_spatial_hinge_native.{csv,md}`` (the first-order-only native springs of the
-hinge-triplet layout) and ``figures/mujoco_spatial.png``. Run ``python studies/mujoco_spatial.py [--quick]`` (needs the
-``robotics`` extra).
+hinge-triplet layout) and ``figures/mujoco_spatial.png``. Run
+``python -m studies.mujoco_spatial [--quick] [--out DIR]`` (needs the ``robotics`` extra).
 """
 
 from __future__ import annotations
 
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-import _common as C  # noqa: E402
-
-import prbcas  # noqa: E402
-from prbcas import plotting  # noqa: E402
-from prbcas.spatial import Rod, SpatialLoadSet, fit_prb, solve_rod, solve_rods  # noqa: E402
-from prbcas.spatial.mjcf import SpatialSprings, phi_of, qpos_of  # noqa: E402
-from prbcas.spatial.robot_layout import matrix_quaternion, right_jacobian, rotation_vector  # noqa: E402
-from prbcas.spatial.urdf import phi_rate_map, urdf_configuration  # noqa: E402
+import prbcas
+from prbcas import plotting
+from prbcas.spatial import Rod, SpatialLoadSet, fit_prb, solve_rod, solve_rods
+from prbcas.spatial.mjcf import SpatialSprings, phi_of, qpos_of
+from prbcas.spatial.robot_layout import matrix_quaternion, right_jacobian, rotation_vector
+from prbcas.spatial.urdf import phi_rate_map, urdf_configuration
+from studies import _common as C
+from studies import _tables as T
 
 NAME = "mujoco_spatial"
 #: Relaxation time of the ball damping, d_i = τ_d·max_j k_ij (s), and the MuJoCo time step (s).
@@ -208,7 +205,56 @@ def figure(rod, cases, dofs, out_path):
     fig.legend(handles, labels, loc="outside lower center", ncol=3, fontsize=8)
     fig.suptitle("CTR inner tube, spatial loads: continuum rod, prbcas spatial PRB equilibrium and the\n"
                  "exported MJCF (ball joints) settled in MuJoCo", fontsize=10)
-    plotting.save(fig, out_path)
+    C.save_figure(fig, out_path)
+
+
+def simulate_cases(mujoco, rod, models: dict, dofs, progress: bool) -> tuple[dict, list]:
+    """Every model under each wrench of :data:`SHOWN`: continuum rod, prbcas equilibrium, settled MuJoCo chain.
+
+    Returns
+    -------
+    (dict (label, n) → {"continuum", "prb_points", "mujoco"}, list of the table's rows)
+    """
+    cases, rows = {}, []
+    for label, w in SHOWN.items():
+        cs = solve_rod(rod, w)
+        if not cs.success:
+            raise RuntimeError(f"continuum solve failed for {label}: {cs.status}")
+        for n in dofs:
+            model = models[n]
+            eq = model.equilibrium(w)
+            sim = simulate(mujoco, model, w)
+            cases[(label, n)] = {"continuum": cs, "prb_points": model.points(eq.q), "mujoco": sim}
+            rows.append([n, label, *w, *sim["tip"], bool(eq.success and eq.stable), bool(sim["settled"]),
+                         float(np.abs(sim["tip"] - eq.tip_position).max()),
+                         rotation_angle(sim["R"], eq.tip_rotation), float(np.abs(sim["phi"] - eq.q).max()),
+                         float(np.linalg.norm(sim["tip"] - cs.tip_position)),
+                         rotation_angle(sim["R"], cs.tip_rotation), sim["time"], sim["steps"], sim["max_qvel"],
+                         sim["bad_qacc"]])
+            C.say(progress, f"  {label}, {n} DoF: |MuJoCo - PRB| = {rows[-1][13]:.2e} mm, |MuJoCo - continuum| "
+                            f"= {rows[-1][16]:.3g} mm, settled {sim['settled']} after {sim['time']:.3f} s "
+                            f"({sim['wall']:.2f} s wall)")
+    return cases, rows
+
+
+def hinge_native_table(res_dir, mujoco, models: dict, dofs, versions: str) -> None:
+    """``mujoco_spatial_hinge_native``: the hinge-triplet layout with MuJoCo's native springs only."""
+    straight = prbcas.spatial.SpatialPRBModel([5.0, 6.0, 7.0], [[12.0, 11.0, 8.0], [10.0, 9.0, 7.0],
+                                                                [9.0, 9.5, 6.0]], np.zeros((3, 3)))
+    k, S = straight.stiffness.mean(), straight.lengths.sum()
+    w_straight = np.array([0.3, -0.2, 0.25, 0.1, -0.2, 0.15]) * np.array([k / S] * 3 + [k] * 3)
+    hinge_rows = [["straight 3-joint (φ0 = 0)", *r] for r in native_hinge_error(mujoco, straight, w_straight)]
+    hinge_rows += [[f"CTR {n} DoF (precurved)", *r]
+                   for n in dofs for r in native_hinge_error(mujoco, models[n], SHOWN[next(iter(SHOWN))])]
+    T.write_table(res_dir, f"{NAME}_hinge_native",
+                  ["model", "load scale eps", "|tip_hinge - tip_PRB| (mm)", "|tip deflection| (mm)",
+                   "error / deflection", "root residual (rel.)"], hinge_rows,
+                  "Hinge triplets with MuJoCo's native per-axis springs only (no SpatialSprings) vs the PRB",
+                  "spatial_joints='hinge' without the correction: equilibria in MuJoCo under eps·w (SciPy root of "
+                  "qfrc_spring + mj_applyFT's force) against prbcas's. Straight member: error O(eps²) (first-order "
+                  "agreement). Precurved CTR models: error/deflection constant (the per-axis springs miss the "
+                  "off-diagonal stiffness of the Cardan angles at φ0 ≠ 0). CTR load: the first compared wrench. "
+                  f"{versions}.")
 
 
 def main(quick: bool = False, progress: bool = True) -> int:
@@ -232,8 +278,8 @@ def main(quick: bool = False, progress: bool = True) -> int:
         if sol.n_failed:
             raise RuntimeError(f"{sol.n_failed} of {len(loads)} continuum solves failed")
         models = dict(zip(dofs, fit_prb(rod, solution=sol, dof=dofs)))
-    cases, rows = {}, []
     with C.timed(timing, "solve_and_simulate"):
+<<<<<<< HEAD
         for label, w in SHOWN.items():
             cs = solve_rod(rod, w)
             if not cs.success:
@@ -252,6 +298,9 @@ def main(quick: bool = False, progress: bool = True) -> int:
                 C.say(progress, f"  {label}, {n} DoF: |MuJoCo - PRB| = {rows[-1][13]:.2e} mm, |MuJoCo - continuum| "
                                 f"= {rows[-1][16]:.3g} mm, settled {sim['settled']} after {sim['time']:.3f} s "
                                 f"({sim['wall']:.2f} s wall)")
+=======
+        cases, rows = simulate_cases(mujoco, rod, models, dofs, progress)
+>>>>>>> studies
     columns = ["dof", "load", "fx (N)", "fy (N)", "fz (N)", "mx (N*mm)", "my (N*mm)", "mz (N*mm)",
                "MuJoCo x (mm)", "MuJoCo y (mm)", "MuJoCo z (mm)", "PRB equilibrium ok", "MuJoCo settled",
                "max|p_MuJoCo - p_PRB| (mm)", "angle(R_MuJoCo, R_PRB) (rad)", "max|phi_MuJoCo - phi_PRB| (rad)",
@@ -261,7 +310,7 @@ def main(quick: bool = False, progress: bool = True) -> int:
                   "MuJoCo − continuum (mm)", "MuJoCo − continuum (rad)", "settled after (s)"]
     md_rows = [[r[0], r[1], f"{r[8]:.4f}, {r[9]:.4f}, {r[10]:.4f}", r[13], r[14], r[16], r[17],
                 f"{r[18]:.3f}" if r[12] else f"not settled ({r[18]:.1f})"] for r in rows]
-    C.write_table(res_dir, NAME, columns, rows,
+    T.write_table(res_dir, NAME, columns, rows,
                   "CTR inner tube, spatial PRB: the exported MJCF in MuJoCo vs prbcas's equilibrium and the "
                   "continuum rod",
                   f"Models fitted by the 3D Algorithm 2 on {len(loads)} loads ({'quick ' if quick else ''}spherical "
@@ -276,7 +325,7 @@ def main(quick: bool = False, progress: bool = True) -> int:
         agree = {n: agreement(mujoco, pin, models[n], loads, n_random) for n in dofs}
     keys = ["mj_fk_mm", "mj_fk_rad", "mj_jac_rel", "n_loads", "n_equilibrium_failed", "balance_rel", "n_random",
             "pin_fk_mm", "pin_fk_rad", "pin_jac_rel", "pin_skipped"]
-    C.write_table(res_dir, f"{NAME}_agreement",
+    T.write_table(res_dir, f"{NAME}_agreement",
                   ["dof", "MuJoCo FK (mm)", "MuJoCo FK (rad)", "MuJoCo Jacobian (rel.)", "loads",
                    "prbcas equilibrium failed/unstable", "MuJoCo force balance (rel.)", "random configurations",
                    "Pinocchio FK (mm)", "Pinocchio FK (rad)", "Pinocchio Jacobian (rel.)",
@@ -289,32 +338,16 @@ def main(quick: bool = False, progress: bool = True) -> int:
                   "URDF's tip frame and LOCAL_WORLD_ALIGNED frame Jacobian times dq/dφ at the same "
                   f"configurations (q = Cardan angles of exp(φ̂_i)). {versions}.")
     with C.timed(timing, "hinge_native"):
-        straight = prbcas.spatial.SpatialPRBModel([5.0, 6.0, 7.0], [[12.0, 11.0, 8.0], [10.0, 9.0, 7.0],
-                                                                    [9.0, 9.5, 6.0]], np.zeros((3, 3)))
-        k, S = straight.stiffness.mean(), straight.lengths.sum()
-        w_straight = np.array([0.3, -0.2, 0.25, 0.1, -0.2, 0.15]) * np.array([k / S] * 3 + [k] * 3)
-        hinge_rows = [["straight 3-joint (φ0 = 0)", *r] for r in native_hinge_error(mujoco, straight, w_straight)]
-        hinge_rows += [[f"CTR {n} DoF (precurved)", *r]
-                       for n in dofs for r in native_hinge_error(mujoco, models[n], SHOWN[next(iter(SHOWN))])]
-    C.write_table(res_dir, f"{NAME}_hinge_native",
-                  ["model", "load scale eps", "|tip_hinge - tip_PRB| (mm)", "|tip deflection| (mm)",
-                   "error / deflection", "root residual (rel.)"], hinge_rows,
-                  "Hinge triplets with MuJoCo's native per-axis springs only (no SpatialSprings) vs the PRB",
-                  "spatial_joints='hinge' without the correction: equilibria in MuJoCo under eps·w (SciPy root of "
-                  "qfrc_spring + mj_applyFT's force) against prbcas's. Straight member: error O(eps²) (first-order "
-                  "agreement). Precurved CTR models: error/deflection constant (the per-axis springs miss the "
-                  "off-diagonal stiffness of the Cardan angles at φ0 ≠ 0). CTR load: the first compared wrench. "
-                  f"{versions}.")
+        hinge_native_table(res_dir, mujoco, models, dofs, versions)
     with C.timed(timing, "figure"):
         figure(rod, cases, dofs, fig_dir / f"{NAME}.png")
     summary = {"study": NAME, "quick": quick, "n_loads": len(loads), "versions": versions, "timing_s": timing,
                "agreement": agree, "max_mujoco_minus_prb_mm": max(r[13] for r in rows),
                "max_mujoco_minus_prb_rad": max(r[14] for r in rows),
                "all_settled": all(r[12] for r in rows), "all_prb_ok": all(r[11] for r in rows)}
-    C.write_json(res_dir / f"{NAME}.json", summary)
-    C.say(progress, f"[mujoco-spatial] done in {sum(timing.values()):.1f} s")
+    C.finish(res_dir, NAME, summary, progress, f"[mujoco-spatial] done in {sum(timing.values()):.1f} s")
     return 0 if summary["all_settled"] and summary["all_prb_ok"] else 1
 
 
 if __name__ == "__main__":
-    sys.exit(main(quick="--quick" in sys.argv[1:]))
+    sys.exit(C.run(main))
