@@ -88,7 +88,7 @@ def simulate(mujoco, model, wrench) -> dict:
 
 
 def agreement(mujoco, pin, model, loads, n_random: int, seed: int = 0) -> dict:
-    """Both files in the engines against prbcas's chain (as tests/io/test_robotics_spatial.py, at scale).
+    """Both files in the engines against prbcas's chain (as tests/test_robotics_spatial.py, at scale).
 
     Random configurations are φ0 + N(0, 0.5²) per component. Positions in mm, angles in rad;
     Jacobian errors relative to max|J|; the force balance relative to max|mj_applyFT's force|.
@@ -224,10 +224,10 @@ def simulate_cases(mujoco, rod, models: dict, dofs, progress: bool) -> tuple[dic
             model = models[n]
             eq = model.equilibrium(w)
             sim = simulate(mujoco, model, w)
-            cases[(label, n)] = {"continuum": cs, "prb_points": model.points(eq.q), "mujoco": sim}
+            cases[(label, n)] = {"continuum": cs, "prb_points": model.points(eq.phi), "mujoco": sim}
             rows.append([n, label, *w, *sim["tip"], bool(eq.success and eq.stable), bool(sim["settled"]),
                          float(np.abs(sim["tip"] - eq.tip_position).max()),
-                         rotation_angle(sim["R"], eq.tip_rotation), float(np.abs(sim["phi"] - eq.q).max()),
+                         rotation_angle(sim["R"], eq.tip_rotation), float(np.abs(sim["phi"] - eq.phi).max()),
                          float(np.linalg.norm(sim["tip"] - cs.tip_position)),
                          rotation_angle(sim["R"], cs.tip_rotation), sim["time"], sim["steps"], sim["max_qvel"],
                          sim["bad_qacc"]])
@@ -279,28 +279,7 @@ def main(quick: bool = False, progress: bool = True) -> int:
             raise RuntimeError(f"{sol.n_failed} of {len(loads)} continuum solves failed")
         models = dict(zip(dofs, fit_prb(rod, solution=sol, dof=dofs)))
     with C.timed(timing, "solve_and_simulate"):
-<<<<<<< HEAD
-        for label, w in SHOWN.items():
-            cs = solve_rod(rod, w)
-            if not cs.success:
-                raise RuntimeError(f"continuum solve failed for {label}: {cs.status}")
-            for n in dofs:
-                model = models[n]
-                eq = model.equilibrium(w)
-                sim = simulate(mujoco, model, w)
-                cases[(label, n)] = {"continuum": cs, "prb_points": model.points(eq.phi), "mujoco": sim}
-                rows.append([n, label, *w, *sim["tip"], bool(eq.success and eq.stable), bool(sim["settled"]),
-                             float(np.abs(sim["tip"] - eq.tip_position).max()),
-                             rotation_angle(sim["R"], eq.tip_rotation), float(np.abs(sim["phi"] - eq.phi).max()),
-                             float(np.linalg.norm(sim["tip"] - cs.tip_position)),
-                             rotation_angle(sim["R"], cs.tip_rotation), sim["time"], sim["steps"], sim["max_qvel"],
-                             sim["bad_qacc"]])
-                C.say(progress, f"  {label}, {n} DoF: |MuJoCo - PRB| = {rows[-1][13]:.2e} mm, |MuJoCo - continuum| "
-                                f"= {rows[-1][16]:.3g} mm, settled {sim['settled']} after {sim['time']:.3f} s "
-                                f"({sim['wall']:.2f} s wall)")
-=======
         cases, rows = simulate_cases(mujoco, rod, models, dofs, progress)
->>>>>>> studies
     columns = ["dof", "load", "fx (N)", "fy (N)", "fz (N)", "mx (N*mm)", "my (N*mm)", "mz (N*mm)",
                "MuJoCo x (mm)", "MuJoCo y (mm)", "MuJoCo z (mm)", "PRB equilibrium ok", "MuJoCo settled",
                "max|p_MuJoCo - p_PRB| (mm)", "angle(R_MuJoCo, R_PRB) (rad)", "max|phi_MuJoCo - phi_PRB| (rad)",

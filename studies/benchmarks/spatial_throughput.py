@@ -29,7 +29,7 @@ import time
 
 import numpy as np
 
-from prbcas.spatial import Rod, RodOptions, SpatialLoadSet, solve_rod, solve_rods
+from prbcas.spatial import Rod, RodNewtonOptions, RodOptions, SpatialLoadSet, solve_rod, solve_rods
 from prbcas.spatial.collocation import discretise_rod
 from prbcas.spatial.solve import continuation_order, secant_factor
 from prbcas.spatial.solvers import solvers_for
@@ -56,9 +56,9 @@ def run_shooting(rod, W):
 #: The Newton sweep as it was (CasADi's rootfinder, each load from the previous solution) and what
 #: was added: the secant predictor, the block Newton of prbcas.spatial.newton, and both (the default).
 VARIANTS = {
-    "before: CasADi rootfinder, previous solution": RodOptions(newton_engine="casadi", predict=False),
-    "CasADi rootfinder + secant predictor": RodOptions(newton_engine="casadi", predict=True),
-    "block Newton, previous solution": RodOptions(newton_engine="block", predict=False),
+    "before: CasADi rootfinder, previous solution": RodOptions(newton=RodNewtonOptions(engine="casadi", predict=False)),
+    "CasADi rootfinder + secant predictor": RodOptions(newton=RodNewtonOptions(engine="casadi", predict=True)),
+    "block Newton, previous solution": RodOptions(newton=RodNewtonOptions(engine="block", predict=False)),
     "after: block Newton + secant predictor (default)": RodOptions(),
 }
 
@@ -144,7 +144,7 @@ def _markdown(rows, pred_rows, d: dict, args) -> str:
             + "; ".join(f"{k}: previous solution {v['start_residual_median_previous']:.2g}, predicted "
                         f"{v['start_residual_median_predicted']:.2g} ({v['loads_predicted']} loads)"
                         for k, v in d["predictor"].items())
-            + f". Newton stops at ‖G‖∞ <= {RodOptions().newton_abstol:g}; with a fresh Jacobian at every step "
+            + f". Newton stops at ‖G‖∞ <= {RodOptions().newton.abstol:g}; with a fresh Jacobian at every step "
               "(CasADi's rootfinder) it needs two steps and a final check from a start residual of 1e-4 as from "
               "1e-6 (quadratic convergence), so the prediction saves it an iteration only where it brings the "
               "start residual near 1e-7, i.e. on much finer load steps. The block Newton's chord steps converge "

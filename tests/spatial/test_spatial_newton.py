@@ -6,7 +6,7 @@ import pytest
 
 import prbcas
 from prbcas import Status
-from prbcas.spatial import Rod, RodOptions, SpatialLoadSet, SpatialPRBModel, solve_rod, solve_rods
+from prbcas.spatial import Rod, RodNewtonOptions, RodOptions, SpatialLoadSet, SpatialPRBModel, solve_rod, solve_rods
 from prbcas.spatial.collocation import discretise_rod
 from prbcas.spatial.newton import BlockNewton
 from prbcas.spatial.solvers import solvers_for, unloaded_outcome
@@ -37,7 +37,7 @@ def test_block_and_casadi_newton_sweeps_agree():
     ‖G‖∞ <= 1e-13."""
     loads = SpatialLoadSet.spherical(f=(0, 0.03, 3), directions=6, m=(0, 0.5, 2))
     a = solve_rods(ROD, loads, mesh=MESH)
-    b = solve_rods(ROD, loads, mesh=MESH, options=RodOptions(newton_engine="casadi", predict=False))
+    b = solve_rods(ROD, loads, mesh=MESH, options=RodOptions(newton=RodNewtonOptions(engine="casadi", predict=False)))
     assert a.success.all() and b.success.all()
     assert all(s is Status.SUCCESS for s in a.status)
     assert np.abs(a.tip_positions - b.tip_positions).max() <= 1e-10 * ROD.length
@@ -48,17 +48,43 @@ def test_options_take_effect_after_the_first_solve():
     from the unloaded shape, so IPOPT (the fallback) solves it; with the default, Newton does."""
     w = [0.0, 0.04, -0.04, 0.0, 0.0, 1.0]
     first = solve_rod(ROD, w, mesh=MESH, solver="newton")
-    tight = solve_rod(ROD, w, mesh=MESH, solver="newton", options=RodOptions(newton_max_iter=1))
+    tight = solve_rod(ROD, w, mesh=MESH, solver="newton", options=RodOptions(newton=RodNewtonOptions(max_iter=1)))
     assert first.solver == "newton" and first.status is Status.SUCCESS
     assert tight.success and tight.solver == "ipopt"
     assert np.abs(first.tip_position - tight.tip_position).max() <= 1e-10 * ROD.length
 
 
-@pytest.mark.parametrize("bad", [{"residual_tol": -1.0}, {"newton_max_iter": 0}, {"newton_engine": "lu"},
-                                 {"predict": 1}, {"chunk_size": 0}])
-def test_bad_rod_options_are_refused(bad):
+@pytest.mark.parametrize("make", [lambda: RodOptions(residual_tol=-1.0), lambda: RodOptions(chunk_size=0),
+                                  lambda: RodNewtonOptions(max_iter=0), lambda: RodNewtonOptions(engine="lu"),
+                                  lambda: RodNewtonOptions(predict=1),
+                                  lambda: prbcas.IpoptOptions(constr_viol_tol=-1.0)])
+def test_bad_rod_options_are_refused(make):
     with pytest.raises(ValueError):
-        RodOptions(**bad)
+        make()
+
+
+@pytest.mark.parametrize("flat,nested", [({"newton_max_iter": 7}, ("newton", "max_iter", 7)),
+                                         ({"newton_engine": "casadi"}, ("newton", "engine", "casadi")),
+                                         ({"predict": False}, ("newton", "predict", False)),
+                                         ({"ipopt_constr_viol_tol": 1e-9}, ("ipopt", "constr_viol_tol", 1e-9))])
+def test_flat_rod_options_of_the_previous_release_still_work_with_a_warning(flat, nested):
+    with pytest.warns(DeprecationWarning, match="deprecated"):
+        options = RodOptions(**flat)
+    group, field, value = nested
+    assert getattr(getattr(options, group), field) == value
+    name = next(iter(flat))
+    with pytest.warns(DeprecationWarning, match=name):
+        assert getattr(options, name) == value
+    assert options == RodOptions(**{group: type(getattr(options, group))(**{
+        **{f: getattr(getattr(RodOptions(), group), f) for f in getattr(RodOptions(), group).__dataclass_fields__},
+        field: value})})
+
+
+def test_old_flat_rod_options_with_a_bad_value_are_refused_too():
+    with pytest.warns(DeprecationWarning), pytest.raises(ValueError, match="max_iter"):
+        RodOptions(newton_max_iter=0)
+    with pytest.raises(TypeError, match="unexpected keyword"):
+        RodOptions(newton_tolerance=1e-9)
 
 
 def test_solve_rod_refuses_options_of_another_kind():
