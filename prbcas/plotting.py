@@ -16,9 +16,10 @@ Typical use::
 
 from __future__ import annotations
 
-import os
-import tempfile
+import io
 from pathlib import Path
+
+from .io.files import atomic_write_bytes
 
 #: Default figure width (in) and resolution (dpi): 6.4 in × 150 dpi = 960 px, shown at ~600 px.
 WIDTH_IN = 6.4
@@ -112,24 +113,22 @@ def label(ax, xname: str, xunit: str | None, yname: str, yunit: str | None, titl
 
 
 def save(fig, path) -> Path:
-    """Write ``fig`` to ``path`` (PNG by extension) atomically and close it.
+    """Write ``fig`` to ``path`` (PNG by extension) atomically, with the mode the user's umask gives a
+    new file, and close it.
 
-    The image is written to a temporary file in the same directory and renamed, so a reader never
-    sees a half-written figure.
+    The image is rendered in memory and written by :func:`prbcas.io.files.atomic_write_bytes`
+    (a temporary file in the same directory, then a rename), so a reader never sees a half-written
+    figure.
     """
     plt = _pyplot()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
+    buffer = io.BytesIO()
     try:
-        fig.savefig(tmp, format=path.suffix.lstrip(".") or "png")
-        os.replace(tmp, path)
+        fig.savefig(buffer, format=path.suffix.lstrip(".") or "png")
     finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
         plt.close(fig)
-    return path
+    return atomic_write_bytes(path, buffer.getvalue())
 
 
 def _copy_lines(src, dst) -> None:
