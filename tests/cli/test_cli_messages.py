@@ -8,6 +8,7 @@ agree to far better than the 1e-6 relative tolerance used.
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -108,7 +109,9 @@ def test_reproduce_out_dir_redirects_and_is_restored(fake_checkout, tmp_path, ca
     out = tmp_path / "elsewhere"
     assert cli.main(["reproduce", "ctr", "--quick", "--out", str(out)]) == cli.EXIT_OK
     err = capsys.readouterr().err
-    assert f"tables in {out.resolve()}/results/, figures in {out.resolve()}/figures/" in err
+    # shown relative to the working directory when inside it (prbcas.reproduce.shown)
+    shown = out.resolve().relative_to(Path.cwd().resolve())
+    assert f"tables in {shown}/results/, figures in {shown}/figures/" in err
     assert (out / "results" / "table_fake.md").is_file() and (out / "figures" / "fake.png").is_file()
     assert not (fake_checkout / "results").exists()
     import os
