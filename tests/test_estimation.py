@@ -94,8 +94,9 @@ def test_measurement_model_is_the_collocation_shape_and_its_derivative():
 
 
 # -- noise-free round trips --------------------------------------------------------------------------
-# The catheter's axial force has a CRB of 3.4 EI/S² with 25 points at σ = 0.02 mm, beyond what the
-# estimator accepts as observable (UNOBSERVABLE_STD = π²/4): its round trip uses σ = 2 µm.
+# The catheter's axial force has a CRB of 3.4 EI/S² with 25 points at σ = 0.02 mm, more than half the
+# default load range π²/4·EI/S² (a MAP estimate then, within its spread: tests/test_estimation_rule.py):
+# the exact round trip of the maximum-likelihood estimate uses σ = 2 µm.
 @pytest.mark.parametrize("beam, w, rng, sigma", [(CTR, W_CTR, CTR_RANGE, 0.02),
                                                  (CATHETER, np.array([0.002, 0.003, -0.1]), CATHETER_RANGE, 0.002)])
 def test_round_trip_noise_free(beam, w, rng, sigma):
@@ -238,25 +239,31 @@ def test_monte_carlo_200_trials_linear_regime():
 
 
 # -- unobservable components ------------------------------------------------------------------------
-def test_axial_force_of_straight_member_at_zero_deflection_is_unobservable():
+def test_axial_force_of_straight_member_at_zero_deflection_is_not_resolved_and_not_held():
+    """Straight catheter, no load: fx is not resolved; it is estimated under the prior, not held at the start."""
     sol = solve_beam(CATHETER, np.zeros(3))
     s = np.arange(1, 26) * CATHETER.length / 25
     sh = sol.shape(s)
     rng = np.random.default_rng(3)
     noisy = sh[:, :2] + 0.02 * rng.standard_normal(sh[:, :2].shape)
+    R_default = np.pi**2 / 4 * prbcas.estimation.result.wrench_scales(CATHETER)
     for kw in (dict(points=sh[:, :2], s=s, sigma=0.02), dict(points=noisy, s=s, sigma=0.02),
                dict(curvatures=_curvature(CATHETER, sol, s), curvature_s=s, sigma_curvature=1e-4)):
         est = estimate_wrench_from_shape(CATHETER, **kw)
-        assert not est.observable[0] and est.observable[1:].all()
-        assert np.isinf(est.std[0]) and np.isfinite(est.std[1:]).all()
-        assert "unobservable" in est.message and "fx" in est.message
-        # left at its starting value (to rounding), not a confident number chasing the noise
-        assert abs(est.wrench[0]) <= 1e-6 * CATHETER_RANGE[0]
-        assert est.success and np.all(np.abs(est.wrench[1:]) <= 4 * est.std[1:])
+        assert est.success and not est.observable[0] and est.observable[1:].all()
+        assert est.prior is not None and "MAP" in est.message and "not resolved" in est.message and "fx" in est.message
+        np.testing.assert_allclose(est.load_range, R_default, rtol=1e-12)
+        # the posterior of fx is (almost) the prior: the data add (almost) nothing; the others are finite
+        np.testing.assert_allclose(est.std[0], R_default[0], rtol=0.02)
+        assert np.isfinite(est.covariance).all() and np.all(np.abs(est.wrench) <= 3 * est.std)
+        # another start gives the same estimate: nothing depends on a start value
+        other = estimate_wrench_from_shape(CATHETER, **kw, guess=[0.5 * R_default[0], 0.0, 0.0])
+        assert np.all(np.abs(other.wrench - est.wrench) <= 1e-6 * est.std), (other.wrench - est.wrench) / est.std
     tip = estimate_wrench_from_tip(CATHETER, sol.tip, np.diag([0.02**2, 0.02**2, 1e-3**2]))
-    assert not tip.observable[0] and np.isinf(tip.std[0]) and np.isfinite(tip.std[1:]).all()
+    assert tip.prior is not None and not tip.observable[0] and tip.observable[1:].all()
+    np.testing.assert_allclose(tip.std[0], R_default[0], rtol=0.02)
     ob = observability(CATHETER, np.zeros(3), SensorLayout("points", 0.02, 25))
-    assert np.isinf(ob.std[0]) and not ob.observable[0]
+    assert np.isinf(ob.std[0]) and not ob.observable[0]  # the plain Cramér-Rao bound, however large
     # a deflected straight member: fx becomes observable (finite, if large, variance)
     ob = observability(CATHETER, [0.0, 0.002, 0.0], SensorLayout("points", 0.02, 25))
     assert ob.observable.all() and np.isfinite(ob.std).all()
@@ -346,10 +353,15 @@ def test_prb_model_error_between_joints_is_flagged_as_misfit(ctr_prb3):
     assert est.residual > 3 and "model misfit" in est.message
     cont = estimate_wrench_from_shape(CTR, pts, s, 0.02)
     assert "misfit" not in cont.message
-    # without σ: estimated from the residual (markers beyond one per segment leave 24 − 6 = 18 dof)
+    # without σ: estimated from the residual (markers beyond one per segment leave 24 − 6 = 18 dof),
+    # σ̂² = RSS/18 with the RSS of the same chain fit; the estimate is then the one with σ = σ̂ given
     free = estimate_wrench_from_shape(CTR, pts, s, None, method="prb", model=ctr_prb3)
     assert free.noise_estimated and np.isfinite(free.std).all()
-    np.testing.assert_allclose(free.wrench, est.wrench, rtol=0, atol=1e-12)
+    sigma_hat = np.sqrt((est.residual * 0.02) ** 2 * 24 / 18)
+    assert free.sigma_hat == pytest.approx(sigma_hat, rel=1e-12)
+    given = estimate_wrench_from_shape(CTR, pts, s, free.sigma_hat, method="prb", model=ctr_prb3)
+    np.testing.assert_allclose(free.wrench, given.wrench, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(free.covariance, given.covariance, rtol=1e-10)
 
 
 def test_prb_covariance_is_the_delta_method(ctr_prb3):

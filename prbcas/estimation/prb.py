@@ -12,12 +12,14 @@ Two stages, both small and smooth, so that a fixed sensor layout freezes into on
    ŵ = (J Jᵀ)⁻¹ J K (φ̂ − φ0), exact for n = 3 (J square) and the 2-norm fit for n > 3, as
    :meth:`PRBModel.estimate_wrench`.
 
-The covariance is the delta method, G Σ Gᵀ with G = dŵ/dy by CasADi AD of the two stages (the chain
-fit differentiated through its optimality condition, exact at the fitted φ̂). It describes the
-noise of this estimator, not its bias: the chain is an approximation of the member, so its estimate
-has a model error that no noise level removes (the study measures both). Directions of the wrench
-with a standard deviation above :data:`.result.UNOBSERVABLE_STD` natural scales are held at zero and
-flagged, as in the continuum estimator.
+The data-only covariance is the delta method, C0 = G Σ Gᵀ with G = dŵ/dy by CasADi AD of the two
+stages (the chain fit differentiated through its optimality condition, exact at the fitted φ̂). It
+describes the noise of this estimator, not its bias: the chain is an approximation of the member, so
+its estimate has a model error that no noise level removes (the study measures both). What is
+reported follows the rule of :mod:`.prior`, as for the continuum estimator: (ŵ, C0) when the data
+resolve every component within the load range, otherwise the MAP combination of ŵ ~ N(w, C0) with
+the prior N(0, diag(R)²) (:func:`.prior.combine_with_prior`) and its posterior covariance. No
+component is held. The exported C function (:func:`export_estimator`) evaluates the same rule.
 
 Points with known arc lengths only: a chain has no curvature to compare with a fibre's, and no
 continuous arc length along which to project a point of unknown s without the continuum model.
@@ -31,7 +33,8 @@ import numpy as np
 from ..core.status import Status
 from ..planar.chain import PRBModel, chain_functions
 from .observations import Observations
-from .result import RCOND, UNOBSERVABLE_STD, WrenchEstimate, misfit_note, unobservable_note
+from .prior import check_load_range, combine_with_prior, prior_of, resolved, rule_note
+from .result import RCOND, WrenchEstimate, misfit_note
 
 #: Gauss-Newton iterations of the chain fit unrolled into the exported Function.
 EXPORT_ITERATIONS = 8
@@ -74,19 +77,27 @@ class PRBEstimator:
     point_s : array_like (m,)
         Arc lengths of the observed points (mm).
     sigma : float or array_like (m,), optional
-        Point noise (mm) weighting the chain fit (default 1: unweighted).
+        Point noise (mm) weighting the chain fit. None: unit weights, and the noise level is
+        estimated from the fit residual (possible with more markers than one per segment).
+    load_range : array_like (3,), optional
+        The load range R of the rule of :mod:`.prior` (N, N, N·mm); default π²/4 times the chain's
+        natural wrench scales (:func:`wrench_scales_of_chain`).
 
     Attributes
     ----------
     function : casadi.Function
         ``prb_wrench_estimator(y) → (w, phi, step)``: observations y = [x_1..x_m, y_1..y_m] (mm) →
-        wrench (3), fitted joint angles (n) and the size of the last Gauss-Newton step (rad), with
-        :data:`EXPORT_ITERATIONS` iterations from φ0: what :func:`export_estimator` writes as C.
-        With one marker at the end of each segment (``at_joints``) the chain fit is the closed-form
-        inverse kinematics of Eq. (10) and ``step`` is 0.
+        wrench (3) by the rule of :mod:`.prior`, fitted joint angles (n) and the size of the last
+        Gauss-Newton step (rad), with :data:`EXPORT_ITERATIONS` iterations from φ0: what
+        :func:`export_estimator` writes as C. With one marker at the end of each segment
+        (``at_joints``) the chain fit is the closed-form inverse kinematics of Eq. (10) and ``step`` is 0.
+    function_full : casadi.Function
+        ``prb_wrench_estimator_full(y) → (w, phi, step, cov, observable, prior, w_data)``: the same with
+        the covariance (3×3), the resolved flags (1/0), whether the prior was used (1/0) and the
+        data-only estimate.
     """
 
-    def __init__(self, model: PRBModel, point_s, sigma=None):
+    def __init__(self, model: PRBModel, point_s, sigma=None, load_range=None):
         if not isinstance(model, PRBModel):
             raise ValueError(f"method='prb' needs a fitted PRBModel as model, got {type(model).__name__}")
         self.model = model
@@ -101,8 +112,11 @@ class PRBEstimator:
             raise ValueError(f"the PRB chain fit needs a point sensor in every one of the {n} segments "
                              f"(arc lengths ({', '.join(f'{v:g}' for v in starts[1:])}] mm); "
                              f"segments {sorted(set(range(1, n + 1)) - set((seen + 1).tolist()))} have none")
+        self.noise_given = sigma is not None
         sig = np.ones(m) if sigma is None else np.broadcast_to(np.asarray(sigma, float), (m,))
         self.sigma = np.concatenate([sig, sig])
+        self.scales = wrench_scales_of_chain(model)
+        self.load_range = check_load_range(load_range, self.scales)
         q = ca.SX.sym("q", 2 * n)  # [φ (n), chord lengths (n)]
         phi = q[:n]
         y = ca.SX.sym("y", 2 * m)
@@ -110,11 +124,10 @@ class PRBEstimator:
         pred = ca.vertcat(pts[0, :].T, pts[1, :].T)
         res = (y - pred) / ca.DM(self.sigma)
         A = ca.jacobian(res, q)
-        normal = ca.Function("prb_fit_normal", [q, y], [ca.mtimes(A.T, A), ca.mtimes(A.T, res)])
-        self._normal = normal
-        cost = 0.5 * ca.dot(res, res)
-        grad = ca.gradient(cost, q)
+        self._normal = ca.Function("prb_fit_normal", [q, y], [ca.mtimes(A.T, A), ca.mtimes(A.T, res)])
+        grad = ca.gradient(0.5 * ca.dot(res, res), q)
         # Implicit derivative of the fitted angles: dq̂/dy = −(∂²Φ/∂q²)⁻¹ ∂²Φ/∂q∂y.
+        self._fit_hessians = ca.Function("prb_fit_hessians", [q, y], [ca.jacobian(grad, q), ca.jacobian(grad, y)])
         dq_dy = -ca.solve(ca.jacobian(grad, q), ca.jacobian(grad, y))
         self._dphi_dy = ca.Function("prb_fit_sensitivity", [q, y], [dq_dy[:n, :]])
         self._fit_residual = ca.Function("prb_fit_residual", [q, y], [res])
@@ -130,20 +143,9 @@ class PRBEstimator:
             q_ik = self._inverse_kinematics(y)
             self._ik = ca.Function("prb_inverse_kinematics", [y], [q_ik])
             self._dphi_dy = ca.Function("prb_fit_sensitivity", [q, y], [ca.jacobian(q_ik[:n], y)])
-            self.function = ca.Function("prb_wrench_estimator", [y], [self._wrench(q_ik[:n])[0], q_ik[:n], 0],
-                                        ["y"], ["w", "phi", "step"])
-            return
-        # Otherwise, the frozen estimator: unrolled Gauss-Newton from the no-load angles, then the wrench.
-        # MX with a QR solve per step keeps the generated C small (an SX solve expands O(n³) terms).
-        y_mx = ca.MX.sym("y", 2 * m)
-        q_k, last = ca.MX(ca.DM(self.q0)), None
-        for _ in range(EXPORT_ITERATIONS):
-            M, g = normal(q_k, y_mx)
-            last = -ca.solve(M, g, "qr")
-            q_k = q_k + last
-        self.function = ca.Function("prb_wrench_estimator", [y_mx],
-                                    [self._wrench(q_k[:n])[0], q_k[:n], ca.norm_inf(last)],
-                                    ["y"], ["w", "phi", "step"])
+        from .export import frozen_functions
+
+        self.function, self.function_full = frozen_functions(self)
 
     def _inverse_kinematics(self, y):
         """[φ; chords] from markers at the segment ends: θ̂_i = atan2 of chord i, φ_i = θ̂_i − θ̂_{i−1}."""
@@ -180,52 +182,77 @@ class PRBEstimator:
                 return q, it, True
         return q, max_iter, False
 
-    def estimate(self, y, noise_given: bool = True) -> WrenchEstimate:
-        """The wrench from observations y = [x (m), y (m)] with the delta-method covariance."""
+    def data_estimate(self, q, y, noise_given: bool):
+        """The two-stage estimate at the fitted q: (w0, C0, informed rows, σ̂ factor or None, dof, residual).
+
+        ``informed`` spans the wrench directions J(φ̂) determines (rank); w0 and C0 are zero along
+        the others. C0 is inf when no noise level was given and no marker is redundant.
+        """
+        n = self.model.dof
+        phi = q[:n]
+        w0, dw_dphi, J = (np.asarray(v) for v in self._wrench(phi))
+        D = self.scales
+        sv, Vt = np.linalg.svd((J * D[:, None]).T)[1:]
+        informed = Vt[sv > RCOND * sv[0]] if np.isfinite(sv).all() and sv[0] > 0 else np.zeros((0, 3))
+        if informed.shape[0] < 3:  # least squares for the informed directions only, zero along the others
+            w_fn = self._reduced_wrench(D[:, None] * informed.T) if informed.shape[0] else None
+            w0, dw_dphi = ((np.asarray(v) for v in w_fn(phi)) if w_fn is not None
+                           else (np.zeros(3), np.zeros((3, n))))
+        res = np.asarray(self._fit_residual(q, y)).ravel()
+        dof = res.size - 2 * n
+        factor = None
+        if not noise_given and dof > 0:
+            factor = float(np.sqrt(res @ res / dof))  # σ̂² = RSS/(2m − 2n) in units of the weights
+        G = dw_dphi @ np.asarray(self._dphi_dy(q, y))
+        if not noise_given and factor is None:
+            C0 = np.full((3, 3), np.inf)
+        else:
+            sigma = self.sigma * (1.0 if factor is None else factor)
+            C0 = (G * sigma[None, :] ** 2) @ G.T
+        return w0.ravel(), C0, informed, factor, dof, res
+
+    def estimate(self, y, noise_given: bool | None = None, load_range=None) -> WrenchEstimate:
+        """The wrench from observations y = [x (m), y (m)] by the rule of :mod:`.prior`.
+
+        ``noise_given`` (default: whether ``sigma`` was given) says whether the weights are the noise
+        level; ``load_range`` overrides the estimator's.
+        """
+        noise_given = self.noise_given if noise_given is None else bool(noise_given)
+        R = self.load_range if load_range is None else check_load_range(load_range, self.scales)
         y = np.asarray(y, dtype=float).ravel()
         q, it, ok = self.fit_chain(y)
-        phi = q[:self.model.dof]
-        w, dw_dphi, J = (np.asarray(v) for v in self._wrench(phi))
-        w = w.ravel()
-        dphi_dy = np.asarray(self._dphi_dy(q, y))
-        D = wrench_scales_of_chain(self.model)
-        res = np.asarray(self._fit_residual(q, y)).ravel()
-        dof = res.size - 2 * self.model.dof
-        sigma = self.sigma
-        unknown_noise = not noise_given and dof <= 0  # an exact fit leaves nothing to estimate σ from
-        if not noise_given and dof > 0:
-            sigma = sigma * np.sqrt(float(res @ res) / dof)  # σ̂² = RSS/(m − 2n) in units of the weights
-        # Directions of the wrench kept: those J determines (rank) and whose std is within
-        # UNOBSERVABLE_STD natural scales (the rule of .result, as for the continuum estimator).
-        sv, Vt = np.linalg.svd((J * D[:, None]).T)[1:]
-        basis = Vt[sv > RCOND * sv[0]]
-        if basis.shape[0] == 3 and not unknown_noise:
-            G = dw_dphi @ dphi_dy
-            Cs = ((G * sigma[None, :] ** 2) @ G.T) / np.outer(D, D)
-            lam, V = np.linalg.eigh(Cs)
-            basis = V[:, np.sqrt(np.maximum(lam, 0.0)) <= UNOBSERVABLE_STD].T
-        dropped = _orthogonal_complement(basis)
-        observable = (dropped ** 2).sum(axis=0) < 0.1
-        if basis.shape[0] < 3:  # least squares for the kept directions only, the others held at zero
-            w_fn = self._reduced_wrench(D[:, None] * basis.T) if basis.shape[0] else None
-            w, dw_dphi = ((np.asarray(v) for v in w_fn(phi)) if w_fn is not None
-                          else (np.zeros(3), np.zeros((3, self.model.dof))))
-            w = w.ravel()
-        G = dw_dphi @ dphi_dy
-        cov = (G * sigma[None, :] ** 2) @ G.T if not unknown_noise else np.full((3, 3), np.inf)
-        cov[~observable, :] = np.nan
-        cov[:, ~observable] = np.nan
-        cov[~observable, ~observable] = np.inf
-        residual = float(np.sqrt(res @ res / res.size)) * (float(self.sigma[0] / sigma[0]) if res.size else 1.0)
+        w0, C0, informed, factor, dof, res = self.data_estimate(q, y, noise_given)
+        unknown_noise = not noise_given and factor is None  # an exact fit leaves nothing to estimate σ from
+        prior = None
+        null = _orthogonal_complement(informed)
+        data_cov = C0.copy()
+        moved = (null ** 2).sum(axis=0) >= 0.1
+        data_cov[moved, :] = np.nan
+        data_cov[:, moved] = np.nan
+        data_cov[moved, moved] = np.inf
+        if unknown_noise:
+            w, cov = w0, np.full((3, 3), np.inf)
+        elif resolved(np.sqrt(np.diag(data_cov)), R).all():
+            w, cov = w0, C0
+        else:
+            prior = prior_of(R)
+            w, cov = combine_with_prior(w0, C0, R, self.scales, informed)
+        observable = resolved(np.sqrt(np.diag(cov)), R)
+        scale = 1.0 if factor is None else factor
+        residual = float(np.sqrt(res @ res / res.size)) / scale if res.size else np.nan
         status = ("chain fit converged" if ok else "chain fit did not converge") + f" in {it} iterations"
         if unknown_noise:
             status += "; no noise level given and no redundant marker: covariance unknown (inf)"
+        else:
+            status += rule_note(prior, observable, R)
         if noise_given:
             status += misfit_note(float(res @ res), dof)
+        sigma_hat = None if factor is None else factor * float(self.sigma[0])
         success = bool(ok and np.isfinite(w).all())
-        return WrenchEstimate(w, cov, residual, success, Status.SUCCESS if success else Status.MAX_ITERATIONS,
-                              it, observable, "prb", self.point_s.copy(), not noise_given, phi,
-                              message=status + unobservable_note(observable))
+        return WrenchEstimate(np.asarray(w, float), cov, residual, success,
+                              Status.SUCCESS if success else Status.MAX_ITERATIONS, it, observable, "prb",
+                              self.point_s.copy(), not noise_given, q[:self.model.dof], message=status,
+                              prior=prior, load_range=R, sigma_hat=sigma_hat)
 
 
 def _orthogonal_complement(basis: np.ndarray) -> np.ndarray:
@@ -243,7 +270,7 @@ def wrench_scales_of_chain(model: PRBModel) -> np.ndarray:
     return np.array([EI / L**2, EI / L**2, EI / L])
 
 
-def estimate_prb(model, obs: Observations, beam=None) -> WrenchEstimate:
+def estimate_prb(model, obs: Observations, beam=None, load_range=None) -> WrenchEstimate:
     """``method="prb"`` of :func:`prbcas.estimate_wrench_from_shape`."""
     if model is None:
         raise ValueError("method='prb' needs a fitted PRB model: model=prbcas.fit_prb(beam, loads, dof=n)")
@@ -252,30 +279,13 @@ def estimate_prb(model, obs: Observations, beam=None) -> WrenchEstimate:
                          "method='continuum' for curvatures or points of unknown s")
     if beam is not None and abs(model.total_length - beam.length) > 1e-6 * beam.length:
         raise ValueError(f"the model's length {model.total_length:g} mm differs from the member's {beam.length:g} mm")
-    est = PRBEstimator(model, obs.point_s, obs.sigma)
+    est = PRBEstimator(model, obs.point_s, obs.sigma, load_range=load_range)
     return est.estimate(obs.vector(), noise_given=obs.noise_given)
 
 
-def export_estimator(model: PRBModel, point_s, out_dir, sigma=None, name: str = "prb_wrench_estimator") -> dict:
-    """Write the frozen PRB estimator of a sensor layout as ``NAME.casadi`` and C code ``NAME.c``/``.h``.
+def export_estimator(model: PRBModel, point_s, out_dir, sigma=None, name: str = "prb_wrench_estimator",
+                     load_range=None) -> dict:
+    """Write the frozen PRB estimator of a sensor layout as CasADi and C: see :func:`.export.export_estimator`."""
+    from .export import export_estimator as _export
 
-    The C function takes y = [x_1..x_m, y_1..y_m] (mm) and returns w (3), φ (n) and the last chain-fit
-    step (rad; check it is small) with :data:`EXPORT_ITERATIONS` Gauss-Newton iterations from φ0.
-    The frozen function solves for all three components: it has no unobservable-direction rule, so
-    check offline with :meth:`PRBEstimator.estimate` that ``.observable`` is all true for the layout,
-    the noise and the loads the controller will see. Returns the paths written.
-    """
-    from pathlib import Path
-
-    est = PRBEstimator(model, point_s, sigma)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    y = ca.MX.sym("y", 2 * est.point_s.size)
-    f = ca.Function(name, [y], est.function.call([y]), ["y"], ["w", "phi", "step"])
-    paths = {"casadi": out / f"{name}.casadi"}
-    f.save(str(paths["casadi"]))
-    gen = ca.CodeGenerator(f"{name}.c", {"with_header": True})
-    gen.add(f)
-    gen.generate(str(out) + "/")
-    paths["c"], paths["h"] = out / f"{name}.c", out / f"{name}.h"
-    return {k: str(v) for k, v in paths.items()}
+    return _export(model, point_s, out_dir, sigma=sigma, name=name, load_range=load_range)

@@ -5,15 +5,10 @@ the linear regime is (JᵀJ)⁻¹: the Gauss-Newton normal matrix JᵀJ is the F
 Gaussian noise, so this is also the Cramér-Rao bound. It is computed from the SVD of J·D, with D the
 member's natural wrench scales (EI/S², EI/S², EI/S), so that "singular" means the same thing for a
 stiff tube and a soft guide-wire. A direction with a singular value below ``RCOND`` times the largest
-carries no information. The estimators also drop directions whose standard deviation exceeds
-:data:`UNOBSERVABLE_STD` natural scales, the Euler buckling load of a cantilever, π²/4·EI/S²: data
-that cannot tell "no axial load" from "buckled" hold no usable information about that direction, the
-linearisation behind the covariance does not hold over ±1 std there, and a Gauss-Newton step along it
-only chases the noise (towards buckling or huge tension). The components a dropped direction mainly
-moves (squared weight above 0.1) get an infinite variance and are flagged in ``observable``; the
-estimator leaves them at their starting value instead of reporting a confident number that the data
-do not contain, and the covariance of the other components is then conditional on them.
-:func:`prbcas.observability` reports the plain Cramér-Rao bound, however large.
+carries no information: the components it moves get an infinite variance
+(:func:`prbcas.observability` reports this plain bound, however large). What the estimators report
+when the data do not resolve a component within the load range (a MAP estimate with an explicit
+prior, the posterior covariance, nothing held) is the rule of :mod:`.prior`.
 """
 
 from __future__ import annotations
@@ -24,8 +19,8 @@ import numpy as np
 
 #: Singular values of the scaled Jacobian below RCOND·σ_max are taken as zero (no information).
 RCOND = 1e-9
-#: The estimators treat a direction with a standard deviation above this many natural scales
-#: (EI/S² for forces, EI/S for the moment) as unobservable: π²/4, the cantilever's buckling load.
+#: Former threshold (natural scales) above which the estimators held a direction at its start value;
+#: kept for old imports. It is now :data:`.prior.LOAD_RANGE_SCALE`, the default load range.
 UNOBSERVABLE_STD = np.pi**2 / 4
 
 WRENCH_NAMES = ("fx", "fy", "m")
@@ -41,8 +36,8 @@ def wrench_scales(beam) -> np.ndarray:
 def normal_matrix_inverse(J: np.ndarray, scales: np.ndarray, max_std: float | None = None):
     """(JᵀJ)⁻¹ with unobservable directions made explicit.
 
-    ``max_std`` (natural scales): also drop directions less informative than that (None: only the
-    numerically singular ones, as the Cramér-Rao bound of :func:`prbcas.observability` does).
+    ``max_std`` (natural scales): also drop directions less informative than that (None, what the
+    estimators and :func:`prbcas.observability` use: only the numerically singular ones).
 
     Returns
     -------
@@ -83,13 +78,15 @@ class WrenchEstimate:
     Attributes
     ----------
     wrench : ndarray (3,)
-        [fx, fy, m] (N, N, N·mm).
+        [fx, fy, m] (N, N, N·mm). Every component is estimated; none is held at its start value.
     covariance : ndarray (3, 3)
-        Linearised covariance (JᵀΣ⁻¹J)⁻¹ at the estimate (the Cramér-Rao bound of the model);
-        ``inf`` variance (and NaN covariances) for components the observations do not determine.
+        Without a prior, (JᵀΣ⁻¹J)⁻¹ at the estimate (the Cramér-Rao bound of the model); with a
+        prior, the posterior covariance (JᵀΣ⁻¹J + diag(R)⁻²)⁻¹ (:mod:`.prior`). Either way the
+        marginal variance of a component includes the uncertainty of the others.
     residual : float
         Weighted RMS of the residuals, sqrt(mean(((y_obs − y)/σ)²)): about 1 when the noise model is
-        right and the model fits (sqrt((m − 3)/m) by construction when the noise was estimated).
+        right and the model fits (sqrt((m − 3)/m) for a maximum-likelihood fit when the noise was
+        estimated).
     success : bool
         The fit converged (and, for the continuum method, every shape solved).
     status : Status
@@ -97,21 +94,30 @@ class WrenchEstimate:
         converged, MAX_ITERATIONS, RESIDUAL_TOO_LARGE (no step lowered the residual) or the failed
         shape solve's own status.
     iterations : int
-        Gauss-Newton iterations.
+        Iterations of the fit (all passes: the noise-level fit, the MAP fit, the maximum-likelihood fit).
     observable : ndarray of bool (3,)
-        Which components the observations determine.
+        Which components the data resolve: std_j <= :data:`.prior.RESOLVED_FRACTION`·R_j.
     method : str
-        ``"continuum"``, ``"prb"`` or ``"tip"``.
+        ``"continuum"``, ``"prb"``, ``"tip"`` or ``"tip-prb"``.
     arc_lengths : ndarray or None
         Arc lengths of the point observations (given, or estimated when they were unknown).
     noise_estimated : bool
-        True when no noise level was given: σ was estimated from the residual, σ̂² = RSS/(m − 3), and
-        the covariance is in units of σ̂².
+        True when no noise level was given: σ was estimated from the residual (``sigma_hat``) and the
+        covariance is in units of σ̂².
     solution : object or None
         The fitted model state (a :class:`prbcas.BeamSolution` for the continuum method, the joint
         angles for the PRB method).
     message : str
-        What happened in words, including which components are unobservable and any model misfit.
+        What happened in words: the estimate (maximum likelihood, or MAP with its prior), which
+        components the data do not resolve, and any model misfit.
+    prior : GaussianPrior or None
+        The prior of a MAP estimate (:class:`.prior.GaussianPrior`, N(0, diag(R)²)); None for the
+        maximum-likelihood estimate (the data resolve every component).
+    load_range : ndarray (3,) or None
+        The load range R (N, N, N·mm) of the rule: given, or the member's default.
+    sigma_hat : float or None
+        The noise level estimated from the residual, σ̂ = sqrt(RSS/(m − p)) in the units of the
+        observations (mm for points, 1/mm for curvatures), when no σ was given; None otherwise.
     """
 
     wrench: np.ndarray
@@ -126,6 +132,9 @@ class WrenchEstimate:
     noise_estimated: bool = False
     solution: object = field(default=None, repr=False)
     message: str = ""
+    prior: object = None
+    load_range: np.ndarray | None = None
+    sigma_hat: float | None = None
 
     @property
     def std(self) -> np.ndarray:
@@ -145,6 +154,10 @@ class WrenchEstimate:
             "covariance": [[num(float(v)) for v in row] for row in self.covariance],
             "residual": float(self.residual),
             "noise_estimated": bool(self.noise_estimated),
+            "sigma_hat": None if self.sigma_hat is None else float(self.sigma_hat),
+            "estimate": "maximum likelihood" if self.prior is None else "MAP",
+            "prior": None if self.prior is None else self.prior.to_dict(),
+            "load_range": None if self.load_range is None else [float(v) for v in self.load_range],
             "success": bool(self.success),
             "status": str(self.status),
             "message": self.message,

@@ -5,11 +5,14 @@ z(w) is the solution of the collocation equations ∇Π_h(z; w) = 0. The estimat
 
     Φ(w) = Σ_i ((y_i − ŷ_i(z(w), w)) / σ_i)²
 
-over the observations y (points and/or curvatures, :mod:`.sensors`) by Gauss-Newton: the Jacobian
-dŷ/dw comes from the implicit-function theorem on the collocation equations (exact, by CasADi AD),
-each step re-solves the shape warm-started from the previous one (:func:`prbcas.solve_beam`, Newton
-with IPOPT and load continuation as fallbacks), so the iteration is a continuation from the unloaded
-shape towards the fitted one; a step that does not lower Φ or whose shape fails is halved.
+over the observations y (points and/or curvatures, :mod:`.sensors`) by Gauss-Newton
+(:mod:`.gauss_newton`): the Jacobian dŷ/dw comes from the implicit-function theorem on the
+collocation equations (exact, by CasADi AD), each step re-solves the shape warm-started from the
+previous one (:func:`prbcas.solve_beam`, Newton with IPOPT and load continuation as fallbacks), so
+the iteration is a continuation from the unloaded shape towards the fitted one; a step that does not
+lower Φ or whose shape fails is halved. All three components are estimated, none is held: by the
+rule of :mod:`.prior`, the maximum-likelihood estimate when the data resolve every component within
+the load range, otherwise the MAP estimate with the Gaussian prior over the load range, which says so.
 
 Points with unknown arc lengths: s_i are unknowns too. For fixed w the best s_i is the foot of the
 normal from the point to the curve, and eliminating s_i from the normal equations leaves only the
@@ -25,25 +28,13 @@ import weakref
 
 import numpy as np
 
-from ..core.status import Status
 from ..planar.collocation import discretise
 from ..planar.solve import solve_beam
+from .gauss_newton import MAX_ITER, Fit, fit_by_rule, gauss_newton
 from .observations import Observations
-from .result import (
-    UNOBSERVABLE_STD,
-    WrenchEstimate,
-    misfit_note,
-    normal_matrix_inverse,
-    unobservable_note,
-    wrench_scales,
-)
+from .prior import check_load_range, covariance, resolved, rule_note
+from .result import WrenchEstimate, misfit_note, wrench_scales
 from .sensors import MeasurementModel, MovingPointModel, equilibrium_sensitivity
-
-#: Converged when the Gauss-Newton step is below XTOL in the member's natural wrench scales.
-XTOL = 1e-11
-#: Largest step per iteration in natural scales (EI/S² for forces): keeps each re-solve a continuation.
-TRUST = 0.5
-MAX_ITER = 60
 
 _METHODS = ("continuum", "prb")
 
@@ -62,7 +53,8 @@ def continuum_estimator(beam, mesh=None) -> ContinuumEstimator:
 
 
 def estimate_wrench_from_shape(beam, points=None, s=None, sigma=None, *, curvatures=None, curvature_s=None,
-                               sigma_curvature=None, method="continuum", model=None, guess=None, mesh=None):
+                               sigma_curvature=None, method="continuum", model=None, guess=None, mesh=None,
+                               load_range=None):
     """Estimate the tip wrench of a member from observed centreline points and/or curvatures.
 
     Parameters
@@ -89,12 +81,18 @@ def estimate_wrench_from_shape(beam, points=None, s=None, sigma=None, *, curvatu
         Starting wrench (default zero: start from the unloaded shape).
     mesh : Mesh, optional
         Collocation mesh of the continuum model (default ``Mesh()``).
+    load_range : array_like (3,), optional
+        The largest magnitudes of [fx, fy, m] the member carries (N, N, N·mm). It decides what the
+        data resolve (std_j <= :data:`.prior.RESOLVED_FRACTION`·R_j) and, when they do not resolve
+        every component, is the standard deviation of the Gaussian prior of the MAP estimate
+        (:mod:`.prior`). Default: π²/4·(EI/S², EI/S², EI/S), the member's buckling-load scale.
 
     Returns
     -------
     WrenchEstimate
-        ``.wrench``, ``.covariance`` (from the Gauss-Newton normal matrix and the noise), ``.residual``
-        (weighted RMS), ``.success``, ``.status``, ``.iterations``, ``.observable``.
+        ``.wrench``, ``.covariance`` (the Cramér-Rao bound, or the posterior covariance when
+        ``.prior`` is set), ``.residual`` (weighted RMS), ``.success``, ``.status``, ``.iterations``,
+        ``.observable`` (what the data resolve), ``.prior``, ``.load_range``, ``.sigma_hat``.
     """
     if method not in _METHODS:
         raise ValueError(f"method must be one of {_METHODS}, got {method!r}")
@@ -103,10 +101,10 @@ def estimate_wrench_from_shape(beam, points=None, s=None, sigma=None, *, curvatu
     if method == "prb":
         from .prb import estimate_prb
 
-        return estimate_prb(model, obs, beam=beam)
+        return estimate_prb(model, obs, beam=beam, load_range=load_range)
     if model is not None:
         raise ValueError("model is only used with method='prb'")
-    return continuum_estimator(beam, mesh).fit(obs, w0)
+    return continuum_estimator(beam, mesh).fit(obs, w0, load_range=load_range)
 
 
 def check_guess(guess) -> np.ndarray:
@@ -233,90 +231,66 @@ class ContinuumEstimator:
             s = np.clip(s - step, 0.0, S)
         return s
 
-    # -- the Gauss-Newton iteration ---------------------------------------------------------------
-    def fit(self, obs: Observations, w0=None, max_iter: int = MAX_ITER) -> WrenchEstimate:
-        """Gauss-Newton with step halving from ``w0`` (default: the unloaded shape).
 
-        Without a noise level (``obs.noise_given`` false) the fit runs twice: with unit weights and
-        only numerically singular directions dropped, which gives σ̂² = RSS/(m − 3); then with σ̂, so
-        that the observability rule (:data:`.result.UNOBSERVABLE_STD`) sees the data's noise level.
+    # -- the fit ------------------------------------------------------------------------------------
+    def fit(self, obs: Observations, w0=None, max_iter: int = MAX_ITER, load_range=None) -> WrenchEstimate:
+        """The estimate by the rule of :mod:`.prior` from ``w0`` (default: the unloaded shape).
+
+        Without a noise level (``obs.noise_given`` false) a first maximum-likelihood fit with unit
+        weights gives σ̂² = RSS/(m − 3) (``WrenchEstimate.sigma_hat``); the estimate then uses σ̂,
+        so that the rule compares the load range with the data's own noise level.
         """
         w0 = np.zeros(3) if w0 is None else np.asarray(w0, dtype=float)
+        R = check_load_range(load_range, self.scales)
+        problem = _Problem(self, obs)
         if obs.noise_given:
-            return self._result(obs, *self._gauss_newton(obs, w0, max_iter, 1.0, UNOBSERVABLE_STD))
-        first = self._gauss_newton(obs, w0, max_iter, 1.0, None)
-        r = first[2]
-        dof = r.size - 3
-        if first[1] is None or first[5] is not Status.SUCCESS or dof <= 0:
-            out = self._result(obs, *first)
-            if dof <= 0 and first[1] is not None:
+            return self._result(obs, *fit_by_rule(problem, w0, R, 1.0, max_iter), R, None)
+        first = gauss_newton(problem, w0, max_iter)
+        dof = first.r.size - 3
+        if not first.ok or dof <= 0:
+            out = self._result(obs, first, None, R, None)
+            if dof <= 0 and first.state is not None:
                 out.covariance = np.full((3, 3), np.inf)
+                out.observable = np.zeros(3, bool)
                 out.message += "; no redundant observation: the noise level cannot be estimated"
             return out
         floor = 1e-15 * max(float(np.max(np.abs(obs.vector()))), 1e-300)  # noise-free data
-        noise = max(float(np.sqrt(r @ r / dof)), floor)
-        return self._result(obs, *self._gauss_newton(obs, w0, max_iter, noise, UNOBSERVABLE_STD))
+        noise = max(float(np.sqrt(first.r @ first.r / dof)), floor)
+        fit, prior = fit_by_rule(problem, first.w, R, noise, max_iter)
+        fit.iterations += first.iterations
+        return self._result(obs, fit, prior, R, noise)
 
-    def _gauss_newton(self, obs, w, max_iter, noise, max_std):
-        """The iteration; residuals whitened by σ·``noise``. Returns the pieces of :meth:`_result`."""
-        sol = self.solve(w)
-        if not sol.success:
-            return w, None, np.zeros(0), np.zeros((0, 3)), None, sol.status, \
-                f"the starting shape did not solve: {sol.status} ({sol.message})", 0
-
-        def linearise(s, ps=None):
-            r_, J_, ps_ = self.linearise(obs, s, ps)
-            return r_ / noise, J_ / noise, ps_
-
-        r, J, ps = linearise(sol)
-        cost, it, status, ok = float(r @ r), 0, "", Status.MAX_ITERATIONS
-        for it in range(1, max_iter + 1):
-            _, _, step_of = normal_matrix_inverse(J, self.scales, max_std)
-            step = step_of(r)
-            size = float(np.max(np.abs(step / self.scales)))
-            alpha = min(1.0, TRUST / size) if size > 0 else 1.0
-            accepted = False
-            first = True
-            while first or (alpha >= 1e-8 and alpha * size > 1e-9):  # halving stops at negligible steps
-                first = False
-                trial = self.solve(w + alpha * step, guess=sol.z)
-                if trial.success:
-                    r_t, J_t, ps_t = linearise(trial, ps)
-                    cost_t = float(r_t @ r_t)
-                    if cost_t <= cost * (1 + 1e-12) + 1e-300:
-                        accepted = True
-                        break
-                alpha *= 0.5
-            if not accepted:
-                if size <= 1e-7:  # rounding floor of the residual: the step is already negligible
-                    ok, status = Status.SUCCESS, f"converged in {it - 1} Gauss-Newton iterations (step {size:.2g})"
-                else:
-                    ok, status = Status.RESIDUAL_TOO_LARGE, "line search failed: no step lowered the weighted residual"
-                break
-            w, sol, r, J, ps, cost = w + alpha * step, trial, r_t, J_t, ps_t, cost_t
-            if alpha * size <= XTOL:
-                ok, status = Status.SUCCESS, f"converged in {it} Gauss-Newton iterations"
-                break
-        else:
-            status = f"max_iter ({max_iter}) reached, last step {alpha * size:.3g} (natural scales)"
-        return w, sol, r, J, ps, ok, status, it
-
-    def _result(self, obs, w, sol, r, J, ps, code, status, it) -> WrenchEstimate:
-        """The estimate from the pieces of :meth:`_gauss_newton`; ``code`` is its Status, ``status`` its words."""
-        if sol is None:
-            return self._failed(obs, w, it, code, status)
-        cov, observable, _ = normal_matrix_inverse(J, self.scales, UNOBSERVABLE_STD)
+    def _result(self, obs, fit: Fit, prior, R, sigma_hat) -> WrenchEstimate:
+        """The estimate from a :class:`.gauss_newton.Fit` (``prior`` None: maximum likelihood)."""
+        if fit.state is None:
+            nan = np.full((3, 3), np.nan)
+            return WrenchEstimate(fit.w.copy(), nan, np.nan, False, fit.code, fit.iterations, np.zeros(3, bool),
+                                  "continuum", obs.point_s, not obs.noise_given, message=fit.status,
+                                  load_range=R, sigma_hat=sigma_hat)
+        cov = covariance(fit.J, self.scales, prior)
+        observable = resolved(np.sqrt(np.diag(cov)), R)
+        r = fit.r
         residual = float(np.sqrt(r @ r / r.size))
+        message = fit.status + rule_note(prior, observable, R)
+        if obs.noise_given:
+            message += misfit_note(float(r @ r), r.size - 3)
         return WrenchEstimate(
-            wrench=np.array(w, dtype=float), covariance=cov, residual=residual, success=code is Status.SUCCESS,
-            status=code, message=status + unobservable_note(observable)
-            + (misfit_note(float(r @ r), r.size - int(observable.sum())) if obs.noise_given else ""),
-            iterations=it, observable=observable, method="continuum",
-            arc_lengths=None if not len(obs.points) else np.array(ps, dtype=float),
-            noise_estimated=not obs.noise_given, solution=sol,
+            wrench=np.array(fit.w, dtype=float), covariance=cov, residual=residual, success=fit.ok,
+            status=fit.code, message=message, iterations=fit.iterations, observable=observable, method="continuum",
+            arc_lengths=None if not len(obs.points) else np.array(fit.aux, dtype=float),
+            noise_estimated=not obs.noise_given, solution=fit.state, prior=prior, load_range=R,
+            sigma_hat=sigma_hat,
         )
 
-    def _failed(self, obs, w, it, code, status) -> WrenchEstimate:
-        nan = np.full((3, 3), np.nan)
-        return WrenchEstimate(w.copy(), nan, np.nan, False, code, it, np.zeros(3, bool), "continuum",
-                              obs.point_s, not obs.noise_given, message=status)
+
+class _Problem:
+    """One estimator and one set of observations as the problem of :func:`.gauss_newton.gauss_newton`."""
+
+    def __init__(self, estimator: ContinuumEstimator, obs):
+        self.estimator, self.obs, self.scales = estimator, obs, estimator.scales
+
+    def solve(self, w, state):
+        return self.estimator.solve(w, guess=None if state is None else state.z)
+
+    def linearise(self, state, aux):
+        return self.estimator.linearise(self.obs, state, aux)

@@ -2,9 +2,12 @@
 
 Three observations for three unknowns: the weighted least-squares problem of :mod:`.shape` becomes
 the square system tip(z(w)) = tip_obs, solved by the same damped Gauss-Newton iteration (here
-Newton's method) with the same continuation from the unloaded shape. The residual is whitened by the
-Cholesky factor of the pose covariance Σ = L Lᵀ, r = L⁻¹(tip_obs − tip), so the estimate's covariance
-is J⁻¹ Σ J⁻ᵀ with J = d tip/dw along the equilibrium, the Cramér-Rao bound of a tip sensor.
+Newton's method, :mod:`.gauss_newton`) with the same continuation from the unloaded shape. The
+residual is whitened by the Cholesky factor of the pose covariance Σ = L Lᵀ, r = L⁻¹(tip_obs − tip),
+so the estimate's covariance is J⁻¹ Σ J⁻ᵀ with J = d tip/dw along the equilibrium, the Cramér-Rao
+bound of a tip sensor. The rule of :mod:`.prior` applies as for the other estimators: when the pose
+does not resolve every component within the load range (a straight member's axial force), the
+estimate is the MAP one with the Gaussian prior over the load range and its posterior covariance.
 """
 
 from __future__ import annotations
@@ -14,10 +17,12 @@ import dataclasses
 import casadi as ca
 import numpy as np
 
-from ..core.status import Status
 from ..planar.chain import PRBModel, chain_functions
+from .gauss_newton import fit_by_rule
 from .observations import as_array
-from .result import UNOBSERVABLE_STD, WrenchEstimate, normal_matrix_inverse, unobservable_note
+from .prior import check_load_range, resolved, rule_note
+from .prior import covariance as estimate_covariance
+from .result import WrenchEstimate
 from .shape import ContinuumEstimator, check_guess
 
 
@@ -48,7 +53,8 @@ class TipEstimator(ContinuumEstimator):
         return obs.L_inv @ (obs.pose - tip.ravel()), obs.L_inv @ dtip_dw, np.zeros(0)
 
 
-def estimate_wrench_from_tip(beam, tip_pose, covariance, *, method="continuum", model=None, guess=None, mesh=None):
+def estimate_wrench_from_tip(beam, tip_pose, covariance, *, method="continuum", model=None, guess=None, mesh=None,
+                             load_range=None):
     """Estimate the tip wrench from a measured tip pose with its covariance.
 
     Parameters
@@ -66,11 +72,15 @@ def estimate_wrench_from_tip(beam, tip_pose, covariance, *, method="continuum", 
     guess : array_like (3,), optional
         Starting wrench (default zero: continuation from the unloaded shape).
     mesh : Mesh, optional
+    load_range : array_like (3,), optional
+        The load range of the rule of :mod:`.prior` (N, N, N·mm); default π²/4·(EI/S², EI/S², EI/S)
+        (for ``method="prb"``, the chain's natural scales).
 
     Returns
     -------
     WrenchEstimate
-        ``method == "tip"`` (continuum) or ``"tip-prb"``; ``.covariance`` = J⁻¹ Σ J⁻ᵀ.
+        ``method == "tip"`` (continuum) or ``"tip-prb"``; ``.covariance`` = J⁻¹ Σ J⁻ᵀ, or the
+        posterior covariance when ``.prior`` is set.
     """
     pose = as_array(tip_pose, "tip_pose", "of shape (3,)").ravel()
     if pose.shape != (3,):
@@ -89,51 +99,57 @@ def estimate_wrench_from_tip(beam, tip_pose, covariance, *, method="continuum", 
     if method == "prb":
         if not isinstance(model, PRBModel):
             raise ValueError("method='prb' needs a fitted PRBModel as model")
-        return _prb_tip(model, obs, w0)
+        return _prb_tip(model, obs, w0, load_range)
     if method != "continuum":
         raise ValueError(f"method must be 'continuum' or 'prb', got {method!r}")
-    est = TipEstimator(beam, mesh).fit(obs, w0)  # tip Functions are small: not cached
+    est = TipEstimator(beam, mesh).fit(obs, w0, load_range=load_range)  # tip Functions are small: not cached
     return dataclasses.replace(est, method="tip", arc_lengths=None)
 
 
-def _prb_tip(model: PRBModel, obs: _TipObservation, w, max_iter: int = 50) -> WrenchEstimate:
-    """Newton on L⁻¹(pose − tip(φ(w))) = 0 over the chain's equilibrium, with step halving."""
-    from .prb import wrench_scales_of_chain
+@dataclasses.dataclass
+class _ChainState:
+    """A chain equilibrium as the state of :func:`.gauss_newton.gauss_newton`."""
 
-    fns, par = chain_functions(model.dof), model.parameters
-    scales = wrench_scales_of_chain(model)
+    eq: object
+    wrench: np.ndarray
+    success: bool
+    status: object
+    message: str = "the chain's equilibrium did not solve"
 
-    def linearise(w, guess):
-        eq = model.equilibrium(w, guess=guess)
-        if not eq.success:
-            return None
-        J = np.asarray(fns["jacobian"](eq.phi, par))
-        A = np.asarray(fns["residual_jacobian"](eq.phi, w, par))  # K − ∂(Jᵀw)/∂φ
-        return eq, obs.L_inv @ (obs.pose - eq.tip), obs.L_inv @ (J @ np.linalg.solve(A, J.T))
 
-    lin = linearise(w, None)
-    if lin is None:
-        return WrenchEstimate(w, np.full((3, 3), np.nan), np.nan, False, Status.SOLVER_ERROR, 0, np.zeros(3, bool),
-                              "tip-prb", message="the chain's equilibrium did not solve at the starting wrench")
-    eq, r, Jw = lin
-    ok, code, status, it = False, Status.MAX_ITERATIONS, f"max_iter ({max_iter}) reached", 0
-    for it in range(1, max_iter + 1):
-        step = normal_matrix_inverse(Jw, scales, UNOBSERVABLE_STD)[2](r)
-        size = float(np.max(np.abs(step / scales)))
-        if size <= 1e-11:
-            ok, code, status = True, Status.SUCCESS, f"converged in {it - 1} Newton iterations"
-            break
-        alpha = min(1.0, 0.5 / size)
-        while alpha > 1e-8:
-            trial = linearise(w + alpha * step, eq.phi)
-            if trial is not None and trial[1] @ trial[1] <= (r @ r) * (1 + 1e-12) + 1e-300:
-                break
-            alpha *= 0.5
-        else:
-            code, status = Status.RESIDUAL_TOO_LARGE, "line search failed"
-            break
-        w = w + alpha * step
-        eq, r, Jw = trial
-    cov, observable, _ = normal_matrix_inverse(Jw, scales, UNOBSERVABLE_STD)
-    return WrenchEstimate(w, cov, float(np.sqrt(r @ r / 3)), ok, code, it, observable, "tip-prb", None, False,
-                          eq.phi, message=status + unobservable_note(observable))
+class _ChainTipProblem:
+    """tip(φ(w)) = pose over the chain's equilibrium K(φ − φ0) = J(φ)ᵀw, as a Gauss-Newton problem."""
+
+    def __init__(self, model: PRBModel, obs: _TipObservation):
+        from .prb import wrench_scales_of_chain
+
+        self.model, self.obs = model, obs
+        self.fns, self.par = chain_functions(model.dof), model.parameters
+        self.scales = wrench_scales_of_chain(model)
+
+    def solve(self, w, state):
+        eq = self.model.equilibrium(w, guess=None if state is None else state.eq.phi)
+        return _ChainState(eq, np.asarray(w, dtype=float), bool(eq.success), eq.status)
+
+    def linearise(self, state, aux):
+        eq = state.eq
+        J = np.asarray(self.fns["jacobian"](eq.phi, self.par))
+        A = np.asarray(self.fns["residual_jacobian"](eq.phi, state.wrench, self.par))  # K − ∂(Jᵀw)/∂φ
+        L_inv = self.obs.L_inv
+        return L_inv @ (self.obs.pose - eq.tip), L_inv @ (J @ np.linalg.solve(A, J.T)), None
+
+
+def _prb_tip(model: PRBModel, obs: _TipObservation, w, load_range, max_iter: int = 50) -> WrenchEstimate:
+    """Gauss-Newton (Newton: square system) on L⁻¹(pose − tip(φ(w))) = 0 by the rule of :mod:`.prior`."""
+    problem = _ChainTipProblem(model, obs)
+    R = check_load_range(load_range, problem.scales)
+    fit, prior = fit_by_rule(problem, w, R, 1.0, max_iter)
+    if fit.state is None:
+        return WrenchEstimate(np.asarray(w, float), np.full((3, 3), np.nan), np.nan, False, fit.code, 0,
+                              np.zeros(3, bool), "tip-prb", message=fit.status, load_range=R)
+    cov = estimate_covariance(fit.J, problem.scales, prior)
+    observable = resolved(np.sqrt(np.diag(cov)), R)
+    r = fit.r
+    return WrenchEstimate(fit.w, cov, float(np.sqrt(r @ r / 3)), fit.ok, fit.code, fit.iterations, observable,
+                          "tip-prb", None, False, fit.state.eq.phi,
+                          message=fit.status + rule_note(prior, observable, R), prior=prior, load_range=R)
