@@ -15,6 +15,7 @@ import numpy as np
 
 from ..planar.collocation import discretise
 from ..planar.solve import solve_beam
+from .observations import MAX_SENSORS, SIGMA_MAX, SIGMA_MIN
 from .result import WRENCH_NAMES, normal_matrix_inverse, wrench_scales
 from .sensors import MeasurementModel
 
@@ -32,7 +33,8 @@ class SensorLayout:
     sigma : float
         Noise standard deviation: mm for points (each coordinate), 1/mm for curvatures.
     count : int
-        Number of sensors, evenly spread at s_i = i·S/count, i = 1..count (unless ``s`` is given).
+        Number of sensors, evenly spread at s_i = i·S/count, i = 1..count (unless ``s`` is given);
+        at most :data:`.observations.MAX_SENSORS`.
     s : tuple of float, optional
         Explicit arc lengths (mm); overrides ``count``.
     s_known : bool
@@ -48,11 +50,19 @@ class SensorLayout:
     def __post_init__(self):
         if self.kind not in _KINDS:
             raise ValueError(f"sensor kind must be one of {_KINDS}, got {self.kind!r}")
-        if not (isinstance(self.sigma, (int, float)) and np.isfinite(self.sigma) and self.sigma > 0):
+        if (isinstance(self.sigma, bool) or not isinstance(self.sigma, (int, float, np.integer, np.floating))
+                or not np.isfinite(self.sigma) or self.sigma <= 0):
             raise ValueError(f"sensor sigma must be a positive number, got {self.sigma!r}")
+        if not SIGMA_MIN <= self.sigma <= SIGMA_MAX:
+            raise ValueError(f"sensor sigma = {self.sigma:g} is outside [{SIGMA_MIN:g}, {SIGMA_MAX:g}]: its square "
+                             "and the covariance would not be normal floating-point numbers")
         if self.s is None and (isinstance(self.count, bool) or not isinstance(self.count, (int, np.integer))
                                or self.count < 1):
             raise ValueError(f"sensor count must be a positive integer, got {self.count!r}")
+        n = self.count if self.s is None else (len(self.s) if hasattr(self.s, "__len__") else 1)
+        if n > MAX_SENSORS:
+            raise ValueError(f"{n} sensors exceed the limit of {MAX_SENSORS} per layout (memory and time grow "
+                             "with them)")
         if self.kind == "curvatures" and not self.s_known:
             raise ValueError("curvature sensors sit at known arc lengths (s_known=False is for points)")
 
@@ -118,6 +128,9 @@ def _layouts(sensors) -> tuple:
     layouts = (sensors,) if isinstance(sensors, SensorLayout) else tuple(sensors)
     if not layouts or not all(isinstance(x, SensorLayout) for x in layouts):
         raise ValueError("sensors must be a SensorLayout or a non-empty sequence of SensorLayout")
+    total = sum(x.count if x.s is None else len(x.s) for x in layouts)
+    if total > MAX_SENSORS:
+        raise ValueError(f"{total} sensors in all exceed the limit of {MAX_SENSORS} (memory and time grow with them)")
     return layouts
 
 

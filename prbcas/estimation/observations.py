@@ -2,7 +2,12 @@
 
 Points p_i (mm) in the base frame with their arc lengths s_i if known, curvatures κ_j (1/mm) at known
 arc lengths, and the noise standard deviations of each. Every check raises a ``ValueError`` that says
-which argument is wrong and what is allowed, before any solver runs.
+which argument is wrong and what is allowed, before any solver runs or anything large is allocated.
+
+Limits: at most :data:`MAX_SENSORS` points and curvatures together (the estimators' memory and time
+grow linearly with them, about 70 kB and 5 ms per point on the default mesh), and noise standard
+deviations in [:data:`SIGMA_MIN`, :data:`SIGMA_MAX`], so that σ², the whitened residuals and the
+covariance are normal floating-point numbers whatever the member's geometry.
 """
 
 from __future__ import annotations
@@ -10,6 +15,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+#: Most sensors (points plus curvatures) in one estimate or one sensor layout.
+MAX_SENSORS = 10_000
+#: Smallest and largest noise standard deviation accepted (mm for points, 1/mm for curvatures).
+SIGMA_MIN, SIGMA_MAX = 1e-100, 1e100
 
 
 @dataclass(frozen=True)
@@ -50,6 +60,8 @@ class Observations:
         """Check the arguments of :func:`prbcas.estimate_wrench_from_shape` for a member of length S."""
         if points is None and curvatures is None:
             raise ValueError("give points (m×2, mm) and/or curvatures (with curvature_s) to estimate from")
+        check_count(points, "points")
+        check_count(curvatures, "curvatures")
         if points is not None:
             P = as_array(points, "points", "of shape (m, 2)")
             if P.ndim != 2 or P.shape[1] != 2 or P.shape[0] == 0:
@@ -76,6 +88,9 @@ class Observations:
         if both and (sig is None) != (sk is None):
             raise ValueError("points and curvatures together need both sigma and sigma_curvature (their "
                              "units differ, so their weights cannot be estimated from one residual)")
+        if len(P) + len(k) > MAX_SENSORS:
+            raise ValueError(f"{len(P)} points and {len(k)} curvatures exceed the limit of {MAX_SENSORS} sensors "
+                             "per estimate (memory and time grow with them): subsample the observations")
         obs = cls(P, ps, sig, k, ks, sk)
         if obs.count < 3:
             raise ValueError(f"{obs.count} scalar observation(s) cannot determine the 3 wrench components; "
@@ -91,6 +106,17 @@ class Observations:
     def vector(self) -> np.ndarray:
         """[x (mp), y (mp), κ (mc)]."""
         return np.concatenate([self.points[:, 0], self.points[:, 1], self.curvatures])
+
+
+def check_count(value, name: str) -> None:
+    """Refuse more than :data:`MAX_SENSORS` observations before converting them to an array."""
+    try:
+        n = len(value)
+    except TypeError:  # None or a scalar: the other checks speak
+        return
+    if n > MAX_SENSORS:
+        raise ValueError(f"{n} {name} exceed the limit of {MAX_SENSORS} sensors per estimate (memory and time grow "
+                         "with them): subsample the observations")
 
 
 def as_array(value, name: str, shape_hint: str) -> np.ndarray:
@@ -125,4 +151,15 @@ def check_sigma(sigma, m: int, name: str) -> np.ndarray | None:
         raise ValueError(f"{name} must be a scalar or have one value per observation ({m}), got {sig.size}")
     if (sig <= 0).any():
         raise ValueError(f"{name} must be positive, got {sig.min():g}")
+    check_sigma_range(sig, name)
     return sig
+
+
+def check_sigma_range(sig, name: str) -> None:
+    """σ in [SIGMA_MIN, SIGMA_MAX]: outside, σ² or the covariance would underflow or overflow."""
+    lo, hi = float(np.min(sig)), float(np.max(sig))
+    if lo < SIGMA_MIN or hi > SIGMA_MAX:
+        bad = lo if lo < SIGMA_MIN else hi
+        raise ValueError(f"{name} = {bad:g} is outside [{SIGMA_MIN:g}, {SIGMA_MAX:g}]: its square and the "
+                         "covariance would not be normal floating-point numbers; state the noise in these units "
+                         "(mm, 1/mm) within that range")

@@ -32,7 +32,7 @@ import numpy as np
 
 from ..core.status import Status
 from ..planar.chain import PRBModel, chain_functions
-from .observations import Observations
+from .observations import Observations, check_sigma
 from .prior import check_load_range, combine_with_prior, prior_of, resolved, rule_note
 from .result import RCOND, WrenchEstimate, misfit_note
 
@@ -113,7 +113,7 @@ class PRBEstimator:
                              f"(arc lengths ({', '.join(f'{v:g}' for v in starts[1:])}] mm); "
                              f"segments {sorted(set(range(1, n + 1)) - set((seen + 1).tolist()))} have none")
         self.noise_given = sigma is not None
-        sig = np.ones(m) if sigma is None else np.broadcast_to(np.asarray(sigma, float), (m,))
+        sig = np.ones(m) if sigma is None else check_sigma(sigma, m, "sigma")
         self.sigma = np.concatenate([sig, sig])
         self.scales = wrench_scales_of_chain(model)
         self.load_range = check_load_range(load_range, self.scales)

@@ -33,12 +33,16 @@ def _lagrange_values(nodes: np.ndarray, t: np.ndarray) -> np.ndarray:
     return L
 
 
-def shape_operators(col, s: np.ndarray):
-    """Linear maps from θ_full = [0, z] to θ(s) and to the angles of the quadrature of x(s), y(s).
+def shape_operator_parts(col, s: np.ndarray):
+    """The maps from θ_full = [0, z] to θ(s) and to x(s), y(s), of size linear in the number of points.
 
-    Returns ``(A_theta, A_quad, W)`` with θ(s) = A_theta θ_full, x(s) = W cos(A_quad θ_full) and
-    y(s) = W sin(A_quad θ_full): the rule of :meth:`Collocation.shape` (full intervals before s by
-    the collocation's Gauss rule, the partial interval by the same rule scaled to [s_k, s]).
+    Returns ``(A_theta, B_full, A_part, select, w_part)``: θ(s) = A_theta θ_full; the angles at the
+    Gauss points of every interval, B_full θ_full (K·d), summed per interval with the collocation's
+    weights and accumulated into c = [0, c_1, c_1 + c_2, …] (K + 1, x or y at the interval starts);
+    the angles at the Gauss points of each partial interval [s_k, s_i], A_part θ_full (m·d, point i's
+    block i·d … i·d + d − 1), with the weights ``w_part`` (m×d). Then x(s) = ``select`` c + Σ_j
+    w_part[:, j] cos(angle of point i, Gauss point j), ``select`` (m×(K + 1)) picking the start of
+    each point's interval: the rule of :meth:`Collocation.shape`.
     """
     s = np.asarray(s, dtype=float).ravel()
     K, d, h = col.mesh.intervals, col.mesh.degree, col.h
@@ -53,25 +57,60 @@ def shape_operators(col, s: np.ndarray):
     m = s.size
     A_theta = np.zeros((m, n_full))
     A_part = np.zeros((m * d, n_full))
-    W = np.zeros((m, K * d + m * d))
     Ls = _lagrange_values(nodes, tau)
     Lp = _lagrange_values(nodes, (tau[:, None] * t_g[None, :]).ravel())
     for i in range(m):
         cols = slice(k[i] * d, k[i] * d + d + 1)
         A_theta[i, cols] = Ls[i]
         A_part[i * d:(i + 1) * d, cols] = Lp[i * d:(i + 1) * d]
-        W[i, :k[i] * d] = col.quad_w[:k[i] * d]
-        W[i, K * d + i * d:K * d + (i + 1) * d] = tau[i] * h * w_g
+    select = np.zeros((m, K + 1))
+    select[np.arange(m), k] = 1.0
+    return A_theta, B_full, A_part, select, tau[:, None] * h * w_g[None, :]
+
+
+def shape_operators(col, s: np.ndarray):
+    """Dense maps (A_theta, A_quad, W) with θ(s) = A_theta θ_full, x(s) = W cos(A_quad θ_full), y(s) likewise.
+
+    Kept for callers of the dense form; its W is m×(K·d + m·d), quadratic in the number of points:
+    the estimators use :func:`shape_operator_parts`.
+    """
+    A_theta, B_full, A_part, select, w_part = shape_operator_parts(col, s)
+    K, d = col.mesh.intervals, col.mesh.degree
+    m = A_theta.shape[0]
+    W = np.zeros((m, K * d + m * d))
+    for i in range(m):
+        k = int(np.argmax(select[i]))
+        W[i, :k * d] = col.quad_w[:k * d]
+        W[i, K * d + i * d:K * d + (i + 1) * d] = w_part[i]
     return A_theta, np.vstack([B_full, A_part]), W
+
+
+def _sparse(A: np.ndarray) -> ca.DM:
+    """A as a sparse DM (its zeros structural), so that SX products cost its nonzeros only."""
+    r, c = np.nonzero(A)
+    return ca.DM.triplet(r.tolist(), c.tolist(), A[r, c].tolist(), A.shape[0], A.shape[1])
+
+
+def _quadrature(z, A_theta, B_full, A_part, select, w_part, quad_w, d: int):
+    """(x(s), y(s), θ(s)) from the parts of :func:`shape_operator_parts` (SX/MX/DM alike)."""
+    theta_full = ca.vertcat(0, z)
+    ang = ca.mtimes(B_full, theta_full)
+    K = ang.shape[0] // d
+    qw = ca.DM(quad_w)
+    cx = ca.cumsum(ca.sum1(ca.reshape(qw * ca.cos(ang), d, K)).T)
+    cy = ca.cumsum(ca.sum1(ca.reshape(qw * ca.sin(ang), d, K)).T)
+    m = A_theta.shape[0]
+    part = ca.reshape(ca.mtimes(A_part, theta_full), d, m)  # column i: point i's partial-interval angles
+    x = ca.mtimes(select, ca.vertcat(0, cx)) + ca.sum1(w_part.T * ca.cos(part)).T
+    y = ca.mtimes(select, ca.vertcat(0, cy)) + ca.sum1(w_part.T * ca.sin(part)).T
+    return x, y, ca.mtimes(A_theta, theta_full)
 
 
 def shape_expressions(col, z, s: np.ndarray):
     """CasADi expressions (x(s), y(s), θ(s)) of the nodal unknowns ``z`` (SX or MX column)."""
-    A_theta, A_quad, W = shape_operators(col, s)
-    theta_full = ca.vertcat(0, z)
-    ang = ca.mtimes(ca.DM(A_quad), theta_full)
-    Wd = ca.DM(W)
-    return ca.mtimes(Wd, ca.cos(ang)), ca.mtimes(Wd, ca.sin(ang)), ca.mtimes(ca.DM(A_theta), theta_full)
+    A_theta, B_full, A_part, select, w_part = shape_operator_parts(col, s)
+    return _quadrature(z, _sparse(A_theta), _sparse(B_full), _sparse(A_part), _sparse(select), ca.DM(w_part),
+                       col.quad_w, col.mesh.degree)
 
 
 def curvature_expression(col, z, w, s: np.ndarray):
@@ -139,28 +178,31 @@ def equilibrium_sensitivity(col):
 class MovingPointModel:
     """Point observations whose arc lengths change between calls (points of unknown s).
 
-    The shape operators of :func:`shape_operators` enter as inputs of one MX Function built per
-    number of points, so re-projecting the points costs a NumPy evaluation, not a new CasADi graph.
+    The operators of :func:`shape_operator_parts` that depend on the arc lengths enter as inputs of
+    one MX Function built per number of points, so re-projecting the points costs a NumPy
+    evaluation, not a new CasADi graph; its inputs are linear in the number of points.
     """
 
     def __init__(self, col, count: int, equilibrium=None):
         self.col, self.count = col, int(count)
         n_full = col.n_unknowns + 1
-        d = col.mesh.degree
+        K, d = col.mesh.intervals, col.mesh.degree
+        m = self.count
         z = ca.MX.sym("z", col.n_unknowns)
-        A_theta = ca.MX.sym("A_theta", self.count, n_full)
-        A_quad = ca.MX.sym("A_quad", col.n_unknowns + self.count * d, n_full)
-        W = ca.MX.sym("W", self.count, col.n_unknowns + self.count * d)
-        theta_full = ca.vertcat(0, z)
-        ang = ca.mtimes(A_quad, theta_full)
-        pred = ca.vertcat(ca.mtimes(W, ca.cos(ang)), ca.mtimes(W, ca.sin(ang)))
-        theta = ca.mtimes(A_theta, theta_full)
-        self._fn = ca.Function("moving_points", [z, A_theta, A_quad, W], [pred, theta, ca.jacobian(pred, z)])
+        A_theta = ca.MX.sym("A_theta", m, n_full)
+        A_part = ca.MX.sym("A_part", m * d, n_full)
+        select = ca.MX.sym("select", m, K + 1)
+        w_part = ca.MX.sym("w_part", m, d)
+        B_full = shape_operator_parts(col, np.zeros(0))[1]
+        x, y, theta = _quadrature(z, A_theta, _sparse(B_full), A_part, select, w_part, col.quad_w, d)
+        pred = ca.vertcat(x, y)
+        self._fn = ca.Function("moving_points", [z, A_theta, A_part, select, w_part],
+                               [pred, theta, ca.jacobian(pred, z)])
         self.equilibrium = equilibrium_sensitivity(col) if equilibrium is None else equilibrium
 
     def evaluate(self, z, w, s):
         """(prediction [x; y], its derivative along the equilibrium dŷ/dw, θ) at arc lengths ``s``."""
-        A_theta, A_quad, W = shape_operators(self.col, s)
-        pred, theta, Jz = (np.asarray(v) for v in self._fn(z, A_theta, A_quad, W))
+        A_theta, _, A_part, select, w_part = shape_operator_parts(self.col, s)
+        pred, theta, Jz = (np.asarray(v) for v in self._fn(z, A_theta, A_part, select, w_part))
         H, Gw = (np.asarray(v) for v in self.equilibrium(z, w))
         return pred.ravel(), Jz @ -np.linalg.solve(H, Gw), theta.ravel()

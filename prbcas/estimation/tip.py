@@ -19,7 +19,7 @@ import numpy as np
 
 from ..planar.chain import PRBModel, chain_functions
 from .gauss_newton import fit_by_rule
-from .observations import as_array
+from .observations import SIGMA_MAX, SIGMA_MIN, as_array
 from .prior import check_load_range, resolved, rule_note
 from .prior import covariance as estimate_covariance
 from .result import WrenchEstimate
@@ -94,6 +94,11 @@ def estimate_wrench_from_tip(beam, tip_pose, covariance, *, method="continuum", 
         L = np.linalg.cholesky(C)
     except np.linalg.LinAlgError:
         raise ValueError("covariance must be positive definite") from None
+    lam = np.linalg.eigvalsh(C)
+    if lam[0] < SIGMA_MIN**2 or lam[-1] > SIGMA_MAX**2:
+        raise ValueError(f"covariance eigenvalues {lam[0]:g} … {lam[-1]:g} must lie in [{SIGMA_MIN**2:g}, "
+                         f"{SIGMA_MAX**2:g}] (standard deviations in [{SIGMA_MIN:g}, {SIGMA_MAX:g}]): beyond, the "
+                         "covariance of the estimate would not be a normal floating-point number")
     obs = _TipObservation(pose, np.linalg.inv(L))
     w0 = check_guess(guess)
     if method == "prb":
