@@ -55,6 +55,42 @@ def _obs(y):
     return Observations.build(CATHETER.length, np.column_stack([y[:25], y[25:]]), S25, SIGMA)
 
 
+def catheter_monte_carlo(w=W_ISSUE, load_range=RANGE, trials=200, seed=20260225):
+    """Seeded noisy estimates of the catheter case, half from the unloaded start and half from the truth.
+
+    Returns a dict: the noise-free estimate ``e0``, the normalised errors ``E`` (trials×3), estimates
+    ``W``, reported stds ``SD``, resolved flags ``OB``, and the independent FD references: ``F``
+    (Fisher information at w), ``C_post`` = (F + P)⁻¹, ``C_plain`` = F⁻¹, ``C_at`` (the posterior
+    bound at the noise-free estimate) and ``pred``, the linear-Gaussian mean square of the
+    normalised errors ((CFC)_jj + (C P w)_j²)/C_jj, ``bias`` = −C P w.
+    """
+    est = ContinuumEstimator(CATHETER, MESH)
+    clean = _points(w)
+    P = np.diag(np.asarray(load_range, float) ** -2.0)
+    F = _fd_fisher(w)
+    C_post = np.linalg.inv(F + P)
+    e0 = est.fit(_obs(clean), np.zeros(3), load_range=load_range)
+    C_at = np.linalg.inv(_fd_fisher(e0.wrench) + P) if e0.prior is not None else np.linalg.inv(_fd_fisher(e0.wrench))
+    rng = np.random.default_rng(seed)
+    E, W, SD, OB, same_start = [], [], [], [], []
+    for k in range(trials):
+        y = clean + SIGMA * rng.standard_normal(clean.size)
+        fit = est.fit(_obs(y), w if k % 2 else np.zeros(3), load_range=load_range)
+        assert fit.success, fit.message
+        if k < 3:  # the other start gives the same estimate
+            other = est.fit(_obs(y), np.zeros(3) if k % 2 else w, load_range=load_range)
+            same_start.append(float(np.max(np.abs(other.wrench - fit.wrench) / fit.std)))
+        E.append((fit.wrench - w) / fit.std)
+        W.append(fit.wrench)
+        SD.append(fit.std)
+        OB.append(fit.observable)
+    bias = -C_post @ P @ w if e0.prior is not None else np.zeros(3)
+    C = C_post if e0.prior is not None else np.linalg.inv(F)
+    pred = (np.diag(C @ F @ C) + bias**2) / np.diag(C)
+    return dict(e0=e0, E=np.array(E), W=np.array(W), SD=np.array(SD), OB=np.array(OB), F=F, C_post=C_post,
+                C_plain=np.linalg.inv(F), C_at=C_at, pred=pred, bias=bias, same_start=same_start)
+
+
 def test_monte_carlo_straight_catheter_camera_points():
     """The issue's case: fx not resolved, (fy, m) resolved with normalised errors averaging 1.
 
@@ -62,45 +98,27 @@ def test_monte_carlo_straight_catheter_camera_points():
     load range; 200 seeded trials, half from the unloaded start and half from the truth.
     """
     T = 200
-    est = ContinuumEstimator(CATHETER, MESH)
-    clean = _points(W_ISSUE)
-    P = np.diag(RANGE**-2.0)
-    F = _fd_fisher(W_ISSUE)
-    C_post, C_plain = np.linalg.inv(F + P), np.linalg.inv(F)
+    mc = catheter_monte_carlo(trials=T)
+    e0, E, W, SD = mc["e0"], mc["E"], mc["W"], mc["SD"]
     # noise-free: recovered within the reported spread; the covariance is the FD posterior bound at ŵ
-    e0 = est.fit(_obs(clean), np.zeros(3), load_range=RANGE)
     assert e0.success and e0.prior is not None and e0.observable.tolist() == [False, True, True]
     assert np.all(np.abs(e0.wrench - W_ISSUE) <= e0.std), (e0.wrench - W_ISSUE) / e0.std
-    C_at = np.linalg.inv(_fd_fisher(e0.wrench) + P)
-    np.testing.assert_allclose(e0.covariance, C_at, rtol=1e-4, atol=1e-6 * np.abs(C_at).max())
-    # fy's reported std lies between the prior-free and the fx-held bounds (the issue's 11x was the held one)
-    assert np.sqrt(1.0 / F[1, 1]) < e0.std[1] < np.sqrt(C_plain[1, 1])
-    rng = np.random.default_rng(20260225)
-    E, W, SD = [], [], []
-    for k in range(T):
-        y = clean + SIGMA * rng.standard_normal(clean.size)
-        fit = est.fit(_obs(y), W_ISSUE if k % 2 else np.zeros(3), load_range=RANGE)
-        assert fit.success and fit.prior is not None, fit.message
-        assert fit.observable.tolist() == [False, True, True], fit.std / RANGE
-        if k < 3:  # the other start gives the same estimate
-            other = est.fit(_obs(y), np.zeros(3) if k % 2 else W_ISSUE, load_range=RANGE)
-            assert np.all(np.abs(other.wrench - fit.wrench) <= 1e-6 * fit.std)
-        E.append((fit.wrench - W_ISSUE) / fit.std)
-        W.append(fit.wrench)
-        SD.append(fit.std)
-    E, W, SD = np.array(E), np.array(W), np.array(SD)
+    np.testing.assert_allclose(e0.covariance, mc["C_at"], rtol=1e-4, atol=1e-6 * np.abs(mc["C_at"]).max())
+    # fy's reported std lies between the fx-held bound (what the issue found, 11x below the plain bound)
+    # and the prior-free one: the prior's information on fx, not a held fx, is what narrows it
+    held = np.sqrt(np.linalg.inv(mc["F"][1:, 1:])[0, 0])
+    assert 1.5 * held < e0.std[1] < np.sqrt(mc["C_plain"][1, 1]) / 5
+    assert mc["OB"].tolist() == [[False, True, True]] * T and max(mc["same_start"]) <= 1e-6
     msq = (E**2).mean(axis=0)
     tol = 3 * np.sqrt(2 / T)
     assert np.all(np.abs(msq[1:] - 1) <= tol), msq  # resolved: fy, m
     # the reported std is the posterior bound (F + P)⁻¹ where the estimates lie (F at the noise-free
     # estimate; at the truth, fx = 4 mN instead of ~0, m's bound is 3 % larger)
-    np.testing.assert_allclose(SD.mean(axis=0), np.sqrt(np.diag(C_at)), rtol=0.01)
-    np.testing.assert_allclose(SD.mean(axis=0), np.sqrt(np.diag(C_post)), rtol=0.05)
-    # linear-Gaussian prediction of the mean square, from F and P alone: ((CFC)_jj + (CPw)_j²)/C_jj
-    bias = -C_post @ P @ W_ISSUE
-    pred = (np.diag(C_post @ F @ C_post) + bias**2) / np.diag(C_post)
-    assert np.all(np.abs(msq - pred) <= tol), (msq, pred)
-    assert np.all(np.abs(W.mean(axis=0) - W_ISSUE - bias) <= 4 * W.std(axis=0) / np.sqrt(T))
+    np.testing.assert_allclose(SD.mean(axis=0), np.sqrt(np.diag(mc["C_at"])), rtol=0.01)
+    np.testing.assert_allclose(SD.mean(axis=0), np.sqrt(np.diag(mc["C_post"])), rtol=0.05)
+    # the linear-Gaussian prediction of the mean square and of the bias, from F and P alone
+    assert np.all(np.abs(msq - mc["pred"]) <= tol), (msq, mc["pred"])
+    assert np.all(np.abs(W.mean(axis=0) - W_ISSUE - mc["bias"]) <= 4 * W.std(axis=0) / np.sqrt(T))
 
 
 def test_resolved_everywhere_is_maximum_likelihood_with_the_plain_bound():
@@ -137,3 +155,43 @@ def test_load_range_is_checked_and_recorded():
     # a wider range: the prior is weaker, fx's posterior std grows with it and fy's with it
     wide = estimate_wrench_from_shape(CATHETER, pts, S25, SIGMA, load_range=4 * RANGE, mesh=MESH)
     assert wide.std[0] > 3 * est.std[0] and wide.std[1] > est.std[1]
+
+
+def plain_monte_carlo(w=W_ISSUE, trials=200, seed=20260225):
+    """Normalised errors of the plain maximum-likelihood fit (no prior, nothing held) with its (JᵀJ)⁻¹."""
+    from prbcas.estimation.gauss_newton import MAX_ITER, gauss_newton
+    from prbcas.estimation.prior import covariance
+    from prbcas.estimation.shape import _Problem
+
+    est = ContinuumEstimator(CATHETER, MESH)
+    clean = _points(w)
+    rng = np.random.default_rng(seed)
+    E, W = [], []
+    for _ in range(trials):
+        fit = gauss_newton(_Problem(est, _obs(clean + SIGMA * rng.standard_normal(clean.size))), np.zeros(3),
+                           MAX_ITER)
+        E.append((fit.w - w) / np.sqrt(np.diag(covariance(fit.J, est.scales))))
+        W.append(fit.w)
+    return np.array(E), np.array(W)
+
+
+if __name__ == "__main__":  # the measured numbers: python tests/test_estimation_rule.py [trials]
+    import sys
+
+    T = int(sys.argv[1]) if len(sys.argv) > 1 else 200
+    E, W = plain_monte_carlo(trials=T)
+    print(f"plain maximum likelihood, no prior, w = {W_ISSUE}: mean e^2 {np.round((E**2).mean(axis=0), 2)}; "
+          f"fx from {W[:, 0].min():.3g} to {W[:, 0].max():.3g} N, fy from {W[:, 1].min():.3g} to {W[:, 1].max():.3g} N")
+    for w in (W_ISSUE, np.array([0.0, 0.0005, 0.0]), np.array([-0.004, 0.0005, 0.0]),
+              np.array([0.002, 0.003, -0.1]), np.array([0.008, 0.0005, 0.0]), RANGE.copy()):
+        mc = catheter_monte_carlo(w, trials=T)
+        e0, msq = mc["e0"], (mc["E"] ** 2).mean(axis=0)
+        print(f"w = {w} N, N, N*mm; load range {RANGE}; {T} trials; estimate: "
+              f"{'MAP' if e0.prior is not None else 'maximum likelihood'}; resolved {mc['OB'].mean(axis=0)}")
+        print(f"  mean e^2 {np.round(msq, 3)} (predicted {np.round(mc['pred'], 3)}, 1 +- {3 * np.sqrt(2 / T):.2f})")
+        print(f"  mean e {np.round(mc['E'].mean(axis=0), 3)}; noise-free (w_hat - w)/std "
+              f"{np.round((e0.wrench - w) / e0.std, 3)}")
+        print(f"  bias {mc['W'].mean(axis=0) - w} (predicted {mc['bias']})")
+        print(f"  mean reported std {mc['SD'].mean(axis=0)}; posterior bound at w {np.sqrt(np.diag(mc['C_post']))}; "
+              f"plain CRB at w {np.sqrt(np.diag(mc['C_plain']))}; fx-held std of fy {np.sqrt(np.linalg.inv(mc['F'][1:, 1:])[0, 0]):.3g}")
+        print(f"  sample std {mc['W'].std(axis=0, ddof=1)}")

@@ -6,10 +6,15 @@
 * :func:`estimate_wrench_from_tip`: from a measured tip pose with its covariance (:mod:`.tip`);
 * :func:`observability`: the Cramér-Rao covariance of a sensor layout, before buying the sensor
   (:mod:`.observability`).
+
+Every estimator estimates all three components and follows the rule of :mod:`.prior`: maximum
+likelihood when the data resolve every component within the load range (``load_range=``), otherwise
+a MAP estimate with an explicit Gaussian prior over it and the posterior covariance (``.prior``).
 """
 
 from .observability import Observability, SensorLayout, observability, plot_std_against_count
 from .prb import PRBEstimator, export_estimator
+from .prior import GaussianPrior
 from .result import WrenchEstimate
 from .shape import ContinuumEstimator, estimate_wrench_from_shape
 from .tip import estimate_wrench_from_tip
@@ -17,4 +22,5 @@ from .tip import estimate_wrench_from_tip
 __all__ = [
     "estimate_wrench_from_shape", "estimate_wrench_from_tip", "observability", "SensorLayout", "Observability",
     "WrenchEstimate", "ContinuumEstimator", "PRBEstimator", "export_estimator", "plot_std_against_count",
+    "GaussianPrior",
 ]

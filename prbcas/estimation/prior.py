@@ -18,8 +18,8 @@ N, N, N·mm (given by the caller, or :func:`default_load_range`):
 Why a prior and not the plain estimate with a huge variance: the covariance is a linearisation, and
 when a component's standard deviation spans the member's nonlinear range (a straight catheter's
 axial force: 31 mN against a buckling load of 17 mN with 25 camera points at σ = 0.02 mm), the
-plain estimate wanders over that range and drags the correlated components with it; their
-normalised errors then average 7.6 instead of 1 (measured on 40 seeded trials of that case). The
+plain estimate wanders over that range and drags the correlated components with it, and their
+normalised errors no longer average 1 (``python tests/test_estimation_rule.py`` measures it). The
 prior keeps the estimate in the range where the loads are known to lie and the linearisation holds.
 
 What the covariance means: in the maximum-likelihood case, the sampling covariance of the estimate
