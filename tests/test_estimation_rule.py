@@ -142,6 +142,24 @@ def prbcas_layout():
     return SensorLayout("points", SIGMA, s=tuple(S25))
 
 
+def test_noise_level_unknown_with_a_component_not_resolved():
+    """σ not given, fx not resolved: σ̂² = RSS/(m − 3) at the reported estimate (RSS from solve_beam there),
+    the same estimate as with σ = σ̂ given, from either start (an unweighted first fit used to wander)."""
+    y = _points(W_ISSUE) + SIGMA * np.random.default_rng(8).standard_normal(50)
+    pts = np.column_stack([y[:25], y[25:]])
+    ests = [estimate_wrench_from_shape(CATHETER, pts, S25, None, mesh=MESH, load_range=RANGE, guess=g)
+            for g in (None, W_ISSUE)]
+    for est in ests:
+        assert est.success and est.prior is not None and est.observable.tolist() == [False, True, True]
+        rss = float(np.sum((y - _points(est.wrench)) ** 2))
+        assert est.sigma_hat == pytest.approx(np.sqrt(rss / 47), rel=1e-5)
+    assert np.all(np.abs(ests[1].wrench - ests[0].wrench) <= 1e-5 * ests[0].std)
+    assert 0.7 < ests[0].sigma_hat / SIGMA < 1.3
+    given = estimate_wrench_from_shape(CATHETER, pts, S25, ests[0].sigma_hat, mesh=MESH, load_range=RANGE)
+    assert np.all(np.abs(given.wrench - ests[0].wrench) <= 1e-5 * given.std)
+    np.testing.assert_allclose(given.std, ests[0].std, rtol=1e-5)
+
+
 def test_load_range_is_checked_and_recorded():
     y = _points(W_ISSUE)
     pts = np.column_stack([y[:25], y[25:]])
@@ -193,5 +211,6 @@ if __name__ == "__main__":  # the measured numbers: python tests/test_estimation
               f"{np.round((e0.wrench - w) / e0.std, 3)}")
         print(f"  bias {mc['W'].mean(axis=0) - w} (predicted {mc['bias']})")
         print(f"  mean reported std {mc['SD'].mean(axis=0)}; posterior bound at w {np.sqrt(np.diag(mc['C_post']))}; "
-              f"plain CRB at w {np.sqrt(np.diag(mc['C_plain']))}; fx-held std of fy {np.sqrt(np.linalg.inv(mc['F'][1:, 1:])[0, 0]):.3g}")
+              f"plain CRB at w {np.sqrt(np.diag(mc['C_plain']))}; "
+              f"fx-held std of fy {np.sqrt(np.linalg.inv(mc['F'][1:, 1:])[0, 0]):.3g}")
         print(f"  sample std {mc['W'].std(axis=0, ddof=1)}")

@@ -17,6 +17,9 @@ warm-started from the last accepted state, so the iteration is a continuation fr
 
 :func:`fit_by_rule` applies the rule of :mod:`.prior`: the MAP fit first (always well posed), then,
 if the data alone resolve every component there, the maximum-likelihood fit from it.
+:func:`fit_noise_unknown` does the same when no noise level is given, with σ̂ the fixed point of
+σ̂² = RSS(ŵ(σ̂))/(m − 3) (unit weights): the MAP fit keeps every iterate within the load range, where
+a first unweighted maximum-likelihood fit would wander along a component the data do not resolve.
 """
 
 from __future__ import annotations
@@ -29,6 +32,8 @@ from ..core.status import Status
 from .prior import GaussianPrior, covariance, prior_of, resolved
 from .result import normal_matrix_inverse
 
+#: The noise level σ̂ of an estimate without σ: fixed-point iterations and their relative tolerance.
+NOISE_ITER, NOISE_RTOL = 40, 1e-6
 #: Converged when the Gauss-Newton step is below XTOL in the member's natural wrench scales.
 XTOL = 1e-11
 #: Largest step per iteration in natural scales (EI/S² for forces): keeps each re-solve a continuation.
@@ -129,3 +134,40 @@ def fit_by_rule(problem, w0, load_range, noise: float = 1.0, max_iter: int = MAX
         ml.status = f"{ml.status} (after the MAP start: {fit.status})"
         return ml, None
     return fit, prior
+
+
+def fit_noise_unknown(problem, w0, load_range, floor: float, max_iter: int = MAX_ITER):
+    """The rule's estimate without a noise level: ``(fit, prior, sigma_hat)`` (``sigma_hat`` None if m <= 3).
+
+    σ̂ starts at the RMS residual of the start (an upper bound) and is iterated as
+    σ̂ ← sqrt(RSS(ŵ(σ̂))/(m − 3)), ŵ(σ) the MAP estimate with weights 1/σ, each fit warm-started from
+    the last; ``floor`` bounds σ̂ below (noise-free data). If the rule then picks maximum likelihood
+    (whose estimate does not depend on σ), σ̂ is its own sqrt(RSS/(m − 3)).
+    """
+    state = problem.solve(np.asarray(w0, dtype=float), None)
+    if not state.success:
+        return gauss_newton(problem, w0, max_iter), None, None
+    r, _, aux = problem.linearise(state, None)
+    dof = r.size - 3
+    if dof <= 0:  # an exact fit: nothing to estimate the noise from
+        return gauss_newton(problem, w0, max_iter, 1.0, None, state, aux), None, None
+    prior = prior_of(load_range)
+    sigma, w, its = max(float(np.sqrt(r @ r / dof)), floor), np.asarray(w0, dtype=float), 0
+    for _ in range(NOISE_ITER):
+        fit = gauss_newton(problem, w, max_iter, sigma, prior, state, aux)
+        its += fit.iterations
+        if not fit.ok:
+            fit.iterations = its
+            return fit, prior, sigma
+        new = max(sigma * float(np.sqrt(fit.r @ fit.r / dof)), floor)
+        w, state, aux = fit.w, fit.state, fit.aux
+        done = abs(new / sigma - 1.0) <= NOISE_RTOL
+        sigma = new
+        if done:
+            break
+    fit, used = fit_by_rule(problem, w, load_range, sigma, max_iter)
+    fit.iterations += its
+    if used is None and fit.ok:  # maximum likelihood: σ̂ from its own residual, the whitening rescaled
+        ml = max(sigma * float(np.sqrt(fit.r @ fit.r / dof)), floor)
+        fit.r, fit.J, sigma = fit.r * (sigma / ml), fit.J * (sigma / ml), ml
+    return fit, used, sigma

@@ -30,7 +30,7 @@ import numpy as np
 
 from ..planar.collocation import discretise
 from ..planar.solve import solve_beam
-from .gauss_newton import MAX_ITER, Fit, fit_by_rule, gauss_newton
+from .gauss_newton import MAX_ITER, Fit, fit_by_rule, fit_noise_unknown
 from .observations import Observations
 from .prior import check_load_range, covariance, resolved, rule_note
 from .result import WrenchEstimate, misfit_note, wrench_scales
@@ -236,29 +236,23 @@ class ContinuumEstimator:
     def fit(self, obs: Observations, w0=None, max_iter: int = MAX_ITER, load_range=None) -> WrenchEstimate:
         """The estimate by the rule of :mod:`.prior` from ``w0`` (default: the unloaded shape).
 
-        Without a noise level (``obs.noise_given`` false) a first maximum-likelihood fit with unit
-        weights gives σ̂² = RSS/(m − 3) (``WrenchEstimate.sigma_hat``); the estimate then uses σ̂,
-        so that the rule compares the load range with the data's own noise level.
+        Without a noise level (``obs.noise_given`` false), σ̂² = RSS/(m − 3) of the estimate itself
+        (a fixed point, :func:`.gauss_newton.fit_noise_unknown`; ``WrenchEstimate.sigma_hat``), so that
+        the rule compares the load range with the data's own noise level.
         """
         w0 = np.zeros(3) if w0 is None else np.asarray(w0, dtype=float)
         R = check_load_range(load_range, self.scales)
         problem = _Problem(self, obs)
         if obs.noise_given:
             return self._result(obs, *fit_by_rule(problem, w0, R, 1.0, max_iter), R, None)
-        first = gauss_newton(problem, w0, max_iter)
-        dof = first.r.size - 3
-        if not first.ok or dof <= 0:
-            out = self._result(obs, first, None, R, None)
-            if dof <= 0 and first.state is not None:
-                out.covariance = np.full((3, 3), np.inf)
-                out.observable = np.zeros(3, bool)
-                out.message += "; no redundant observation: the noise level cannot be estimated"
-            return out
         floor = 1e-15 * max(float(np.max(np.abs(obs.vector()))), 1e-300)  # noise-free data
-        noise = max(float(np.sqrt(first.r @ first.r / dof)), floor)
-        fit, prior = fit_by_rule(problem, first.w, R, noise, max_iter)
-        fit.iterations += first.iterations
-        return self._result(obs, fit, prior, R, noise)
+        fit, prior, sigma_hat = fit_noise_unknown(problem, w0, R, floor, max_iter)
+        out = self._result(obs, fit, prior, R, sigma_hat)
+        if sigma_hat is None and fit.state is not None:
+            out.covariance = np.full((3, 3), np.inf)
+            out.observable = np.zeros(3, bool)
+            out.message += "; no redundant observation: the noise level cannot be estimated"
+        return out
 
     def _result(self, obs, fit: Fit, prior, R, sigma_hat) -> WrenchEstimate:
         """The estimate from a :class:`.gauss_newton.Fit` (``prior`` None: maximum likelihood)."""
