@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import warnings
 
 import numpy as np
 
@@ -17,6 +18,32 @@ from ..core.profiles.profile import POSITIVE_RANGE, Profile, as_profile, check_p
 
 #: Range accepted for EI (N·mm²): :data:`prbcas.core.profiles.profile.POSITIVE_RANGE`.
 EI_RANGE = POSITIVE_RANGE
+#: Unloaded turning ∫|κ0| ds (rad) above which a curvature is taken for a radius given by mistake: two turns.
+PLAUSIBLE_TURNING = 4.0 * math.pi
+
+
+class CurvatureWarning(UserWarning):
+    """The unloaded member turns more than :data:`PLAUSIBLE_TURNING`: a radius given as the curvature?"""
+
+
+def warn_if_radius(curvature, length: float, stacklevel: int = 2) -> None:
+    """Warn (:class:`CurvatureWarning`) when ∫|κ0| ds over [0, S] exceeds :data:`PLAUSIBLE_TURNING`.
+
+    ``curvature`` evaluates κ0 (1/mm) on an array of arc lengths (mm). The integral is Simpson's rule
+    on 257 points; a profile that is not finite there is left to the other checks.
+    """
+    s = np.linspace(0.0, length, 257)
+    with np.errstate(all="ignore"):
+        k = np.abs(np.asarray(curvature(s), dtype=float))
+        turn = float(np.sum(k * np.r_[1.0, np.tile([4.0, 2.0], 127), 4.0, 1.0]) * (s[1] - s[0]) / 3.0)
+    if not math.isfinite(turn) or turn <= PLAUSIBLE_TURNING:
+        return
+    peak = float(np.max(k))
+    warnings.warn(
+        f"the unloaded member turns by {turn:.3g} rad ({turn / (2 * math.pi):.3g} full turns) over its "
+        f"{length:g} mm: curvature is κ0 = 1/R in 1/mm; did you give a radius? (curvature={peak:g} means "
+        f"R = {1.0 / peak:.3g} mm; for R = {peak:g} mm give curvature=1/{peak:g})", CurvatureWarning,
+        stacklevel=stacklevel)
 
 
 class Beam(DerivedCache):
@@ -52,6 +79,9 @@ class Beam(DerivedCache):
         self._EI, self._EI_text = as_profile(EI, "EI")
         self._kappa, self._kappa_text = as_profile(curvature, "curvature")
         self.name = str(name)
+        #: Mass per unit length (kg/m) when known (set by :meth:`tube` from ``density``), else None: kept
+        #: for dynamics (``prbcas.to_mjcf(model, linear_density=beam.linear_density)``); statics ignore it.
+        self.linear_density = None
         self._check()
 
     # -- validation ------------------------------------------------------------------------------
@@ -59,6 +89,7 @@ class Beam(DerivedCache):
         """EI and κ0 finite on [0, S], EI > 0 on [0, S] (:func:`prbcas.core.profiles.profile.check_profile`)."""
         check_profile(self._EI, "EI", self._length, positive=True)
         check_profile(self._kappa, "curvature", self._length, positive=False)
+        warn_if_radius(self.curvature, self._length, stacklevel=4)
 
     # -- properties ------------------------------------------------------------------------------
     @property
@@ -141,6 +172,42 @@ class Beam(DerivedCache):
         label = f"{self.name!r}, " if self.name else ""
         return f"Beam({label}length={self._length:g}, EI={self._EI_text}, curvature={self._kappa_text})"
 
+    # -- from material and section ---------------------------------------------------------------
+    @classmethod
+    def tube(cls, length: float, E: float, outer_diameter: float, inner_diameter: float = 0.0,
+             curvature: Profile = 0.0, density: float | None = None, name: str = "") -> Beam:
+        """A member of circular (tube or solid) section from its material and diameters.
+
+        EI = E·I with I = π (D⁴ − d⁴)/64 (:func:`tube_second_moment`).
+
+        Parameters
+        ----------
+        length : float
+            Arc length S (mm).
+        E : float
+            Young's modulus in N/mm² = MPa, prbcas's unit of stress (mm, N): a modulus in GPa is
+            ×1000, e.g. nitinol's 60 GPa is ``E=60e3``.
+        outer_diameter : float
+            Outer diameter D (mm).
+        inner_diameter : float, optional
+            Inner diameter d (mm), 0 ≤ d < D; 0 (the default) for a solid wire.
+        curvature : float, callable or str, optional
+            Unloaded curvature κ0 = 1/R (1/mm), as for :class:`Beam`; R = 27 mm is ``1/27``.
+        density : float, optional
+            Mass density ρ of the material (kg/m³, e.g. 6450 for nitinol). Statics do not use it; it is
+            kept as :attr:`linear_density` = ρ·π (D² − d²)/4 (kg/m) for dynamics.
+        name : str, optional
+
+        Examples
+        --------
+        >>> beam = Beam.tube(27.0, E=71e3, outer_diameter=0.406, inner_diameter=0.203, curvature=1 / 27)
+        """
+        E = positive_value(E, "E", "N/mm² = MPa (a modulus in GPa is x1000)")
+        I = section_second_moment(outer_diameter, inner_diameter)
+        beam = cls(length, E * I, curvature, name=name)
+        beam.linear_density = section_linear_density(density, outer_diameter, inner_diameter)
+        return beam
+
     # -- presets for the paper's members ---------------------------------------------------------
     @classmethod
     def catheter(cls) -> Beam:
@@ -186,3 +253,28 @@ def tube_second_moment(inner_diameter: float, outer_diameter: float) -> float:
             f"need 0 <= inner_diameter < outer_diameter, got {inner_diameter!r} and {outer_diameter!r}"
         )
     return math.pi * (outer_diameter**4 - inner_diameter**4) / 64.0
+
+
+def positive_value(value, name: str, unit: str) -> float:
+    """``value`` as a positive finite float, or a one-line ValueError naming ``name`` and its ``unit``."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value) or value <= 0:
+        raise ValueError(f"{name} must be a positive finite number in {unit}, got {value!r}")
+    return float(value)
+
+
+def section_second_moment(outer_diameter, inner_diameter) -> float:
+    """I (mm⁴) of a circular section from checked diameters (mm)."""
+    D = positive_value(outer_diameter, "outer_diameter", "mm")
+    if isinstance(inner_diameter, bool) or not isinstance(inner_diameter, numbers.Real) \
+            or not math.isfinite(inner_diameter):
+        raise ValueError(f"inner_diameter must be a finite number in mm (0 for a solid wire), got {inner_diameter!r}")
+    return tube_second_moment(float(inner_diameter), D)
+
+
+def section_linear_density(density, outer_diameter: float, inner_diameter: float) -> float | None:
+    """Mass per length ρ·A (kg/m) from density ρ (kg/m³) and the section's area A (mm² → m²); None if no ρ."""
+    if density is None:
+        return None
+    rho = positive_value(density, "density", "kg/m³ (e.g. 6450 for nitinol)")
+    area_mm2 = math.pi * (float(outer_diameter) ** 2 - float(inner_diameter) ** 2) / 4.0
+    return rho * area_mm2 * 1e-6

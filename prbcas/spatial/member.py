@@ -14,12 +14,21 @@ the same validation over [0, S] (a Beam per profile does the checking and the ev
 from __future__ import annotations
 
 import numbers
+import warnings
 from collections.abc import Sequence
 
 import numpy as np
 
 from ..core.caching import DerivedCache
-from ..planar.member import NITINOL_E, Beam, tube_second_moment
+from ..planar.member import (
+    NITINOL_E,
+    Beam,
+    CurvatureWarning,
+    positive_value,
+    section_linear_density,
+    section_second_moment,
+    tube_second_moment,
+)
 
 #: Poisson's ratio of nitinol used for the CTR preset's GJ = EI/(1 + ν) (Rod.ctr_inner_tube).
 NITINOL_POISSON = 0.33
@@ -43,7 +52,12 @@ def _is_pair(value, size: int) -> bool:
 def _profile(length: float, value, name: str, positive: bool) -> Beam:
     """Validate one profile by the checks of :class:`prbcas.Beam` and keep the Beam as its evaluator."""
     try:
-        return Beam(length, value, 0.0) if positive else Beam(length, 1.0, value)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", CurvatureWarning)
+            beam = Beam(length, value, 0.0) if positive else Beam(length, 1.0, value)
+        for w in caught:  # re-issued at the caller of Rod(...), naming the profile
+            warnings.warn(f"{name}: {w.message}", w.category, stacklevel=4)
+        return beam
     except ValueError as exc:
         text = str(exc)
         for old in ("EI", "curvature"):
@@ -105,6 +119,8 @@ class Rod(DerivedCache):
                     for i, u in enumerate(u0)]
         self._spec = {"EI": EI, "GJ": GJ, "curvature": curvature}
         self.name = str(name)
+        #: Mass per unit length (kg/m) when known (set by :meth:`tube` from ``density``), else None.
+        self.linear_density = None
 
     @property
     def length(self) -> float:
@@ -141,6 +157,49 @@ class Rod(DerivedCache):
         except ValueError:  # a callable profile: use the beam's evaluators
             EI, kappa = beam.EI, beam.curvature
         return cls(beam.length, EI, GJ, curvature=kappa, name=beam.name)
+
+    @classmethod
+    def tube(cls, length, E, outer_diameter, inner_diameter=0.0, *, G=None, poisson=None, curvature=0.0,
+             density=None, name: str = "") -> Rod:
+        """An isotropic rod of circular (tube or solid) section from its material and diameters.
+
+        EI = E·I with I = π (D⁴ − d⁴)/64 and GJ = G·J with J = 2I (polar moment of a circle).
+
+        Parameters
+        ----------
+        length : float
+            Arc length S (mm).
+        E : float
+            Young's modulus in N/mm² = MPa (a modulus in GPa is ×1000: 60 GPa is ``E=60e3``).
+        outer_diameter, inner_diameter : float
+            Diameters D and d (mm), 0 ≤ d < D; d = 0 (the default) for a solid wire.
+        G : float, optional
+            Shear modulus in N/mm² = MPa. Give G or ``poisson``, not both.
+        poisson : float, optional
+            Poisson's ratio ν in (−1, 0.5]: G = E/(2(1 + ν)).
+        curvature : profile or three profiles, optional
+            Intrinsic curvature (1/mm), as for :class:`Rod`: a planar κ0 = 1/R, R = 27 mm is ``1/27``.
+        density : float, optional
+            Mass density ρ (kg/m³), kept as :attr:`linear_density` = ρ·π (D² − d²)/4 (kg/m) for dynamics.
+        name : str, optional
+
+        Examples
+        --------
+        >>> rod = Rod.tube(27.0, E=71e3, outer_diameter=0.406, inner_diameter=0.203, poisson=0.33, curvature=1 / 27)
+        """
+        E = positive_value(E, "E", "N/mm² = MPa (a modulus in GPa is x1000)")
+        I = section_second_moment(outer_diameter, inner_diameter)
+        if (G is None) == (poisson is None):
+            raise ValueError("give the shear modulus G (N/mm² = MPa) or Poisson's ratio poisson, exactly one")
+        if G is not None:
+            G = positive_value(G, "G", "N/mm² = MPa (a modulus in GPa is x1000)")
+        else:
+            if isinstance(poisson, bool) or not isinstance(poisson, numbers.Real) or not -1.0 < poisson <= 0.5:
+                raise ValueError(f"poisson must be a number in (-1, 0.5], got {poisson!r}")
+            G = E / (2.0 * (1.0 + float(poisson)))
+        rod = cls(length, E * I, G * 2.0 * I, curvature=curvature, name=name)
+        rod.linear_density = section_linear_density(density, outer_diameter, inner_diameter)
+        return rod
 
     @classmethod
     def ctr_inner_tube(cls) -> Rod:
