@@ -37,6 +37,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ...core.status import Status
 from .. import BatchSolution, Beam, Mesh
 from ..chain import PRBModel
 from ..solve import solution_for
@@ -82,7 +83,9 @@ def fit_prb(beam: Beam, loads=None, dof=3, lengths=None, solution: BatchSolution
     Returns
     -------
     PRBModel or list of PRBModel
-        ``model.info`` records the method, ``links``, ``joint_arc_lengths`` (s_0..s_n, mm), the
+        ``model.info`` records the method, ``status`` (a :class:`prbcas.Status` value: ``"success"``),
+        ``converged`` (True), ``iterations`` (0: Eq. 14 is a closed form) and ``n_unknowns`` (n), as
+        Algorithm 1's :func:`~prbcas.fit_prb_coupled` does, ``links``, ``joint_arc_lengths`` (s_0..s_n, mm), the
         number of loads used and of loads left out because their continuum solve failed, E_f
         (Eq. 11, mean over the loads), the per-joint ``relative_residual`` ρ_i of Eq. (14) and,
         for a poor fit, ``fit_warning``.
@@ -153,6 +156,11 @@ def _fit_one(beam: Beam, sol: BatchSolution, n: int, lengths, n_failed: int, lin
     rho = np.sqrt((residual**2).sum(axis=0) / np.maximum((tau**2).sum(axis=0), np.finfo(float).tiny))
     info = {
         "method": "decoupled (Algorithm 2)",
+        # the provenance keys of Algorithm 1 that apply to a closed form (Eq. 14 is solved exactly, once)
+        "status": Status.SUCCESS.value,
+        "converged": True,
+        "iterations": 0,
+        "n_unknowns": int(n),  # the stiffnesses k_i; the joint angles come from the continuum (Eq. 10)
         "links": links,
         "joint_arc_lengths": s.tolist(),
         "n_loads": int(len(sol)),
