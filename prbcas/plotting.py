@@ -12,6 +12,8 @@ Typical use::
     ax.plot(x, y, color=plotting.dof_color(3), label="3 DoF")
     plotting.label(ax, "x", "mm", "y", "mm")
     plotting.save(fig, "figures/example.png")
+
+:func:`plot_model` draws a planar PRB model against its member's continuum shapes.
 """
 
 from __future__ import annotations
@@ -129,6 +131,79 @@ def save(fig, path) -> Path:
     finally:
         plt.close(fig)
     return atomic_write_bytes(path, buffer.getvalue())
+
+
+def plot_model(model, beam=None, wrenches=None, ax=None, *, solution=None, max_loads: int | None = None,
+               samples: int = 101):
+    """Draw a planar PRB model's chain at its equilibria over its member's continuum shapes.
+
+    For each tip wrench w^q: the continuum centreline (Eq. 2-3, black) and the chain's links at
+    ``model.equilibrium(w^q)`` (K(φ − φ0) = J(φ)ᵀw, Eq. 7; the DoF's colour, joints marked), and the
+    unloaded shapes dashed. Axes x, y in mm, equal scale, with a legend.
+
+    Parameters
+    ----------
+    model : PRBModel
+    beam : Beam, optional
+        The member; needed unless ``solution`` is given.
+    wrenches : array_like (N, 3) or LoadSet, optional
+        Tip wrenches [fx, fy, m] (N, N, N·mm); solved with :func:`prbcas.solve_beams` unless
+        ``solution`` (a :class:`prbcas.BatchSolution` of the member under them) is given.
+    ax : matplotlib Axes, optional
+        Where to draw; default a new :func:`figure`.
+    max_loads : int, optional
+        Draw at most this many loads (default: all): those of evenly spaced ranks in the continuum's
+        tip angle, from the least turned to the most.
+    samples : int
+        Points along each continuum centreline.
+
+    Returns
+    -------
+    matplotlib Axes
+        Loads whose continuum solve or chain equilibrium failed are left out (the legend says how many).
+    """
+    import numpy as np
+
+    from .planar import BatchSolution, Beam
+    from .planar.chain import PRBModel
+    from .planar.loads import LoadSet
+    from .planar.solve import solve_beams
+
+    if not isinstance(model, PRBModel):
+        raise ValueError(f"plot_model draws a planar prbcas.PRBModel, got {type(model).__name__}")
+    if solution is None:
+        if not isinstance(beam, Beam) or wrenches is None:
+            raise ValueError("plot_model needs the beam and the wrenches, or solution= (a BatchSolution)")
+        solution = solve_beams(beam, wrenches if isinstance(wrenches, LoadSet) else LoadSet(wrenches))
+    elif not isinstance(solution, BatchSolution):
+        raise ValueError(f"solution must be a prbcas.BatchSolution, got {type(solution).__name__}")
+    if ax is None:
+        _, ax = figure(aspect=0.75)
+    colour = dof_color(model.dof)
+    s = np.linspace(0.0, solution.beam.length, int(samples))
+    index = np.arange(len(solution))
+    if max_loads is not None and len(index) > max_loads:  # the spread of tip angles, from the least to the most
+        order = index[np.argsort(np.where(solution.success, solution.tips[:, 2], np.inf), kind="stable")]
+        order = order[: int(np.sum(solution.success))] if np.any(solution.success) else order
+        index = order[np.unique(np.linspace(0, len(order) - 1, int(max_loads)).round().astype(int))]
+    eq = model.equilibrium(np.atleast_2d(solution.loads.wrenches[index]))
+    ok = np.asarray(solution.success)[index] & np.atleast_1d(eq.success)
+    shapes = [("unloaded", solution.unloaded.shape(s), model.phi0, "--")]
+    shapes += [(q, solution[int(q)].shape(s), np.atleast_2d(eq.phi)[i], "-")
+               for i, q in enumerate(index) if ok[i]]
+    for i, (_, xy, phi, style) in enumerate(shapes):
+        joints = model.joints(np.asarray(phi))
+        ax.plot(xy[:, 0], xy[:, 1], style, color=CONTINUUM_COLOR, lw=1.2,
+                label="continuum" if i == 1 else ("continuum, unloaded" if i == 0 else None))
+        ax.plot(joints[:, 0], joints[:, 1], style, color=colour, marker="o", ms=3.5, lw=1.4, alpha=0.85,
+                label=f"{model.dof}-DoF PRB chain" if i == 1 else (f"{model.dof}-DoF PRB chain, unloaded"
+                                                                   if i == 0 else None))
+    left_out = int(len(ok) - ok.sum())
+    ax.set_aspect("equal", adjustable="datalim")
+    label(ax, "x", "mm", "y", "mm", title=f"{len(shapes) - 1} loads" + (f" ({left_out} failed, left out)"
+                                                                       if left_out else ""))
+    ax.legend(loc="best")
+    return ax
 
 
 def _copy_lines(src, dst) -> None:

@@ -1,11 +1,12 @@
-"""``prbcas fit CONFIG [--dof N ...] [--out DIR] [--links arc|chord]``: Algorithm 2, one model file per DoF.
+"""``prbcas fit CONFIG [--dof N ...] [--out DIR] [--links arc|chord] [--plot]``: Algorithm 2, a model file per DoF.
 
 The continuum model is solved once for every load of CONFIG; an n-DoF PRB model is fitted per DoF by
 the decoupled method (Algorithm 2: joint angles by the inverse kinematics of Eq. 10, stiffness by
 Eq. 14) and evaluated by its errors (Eq. 16); DIR/prb_n{N}.json is written for each, all files or
-none, and a table printed. A planar config uses :func:`prbcas.fit_prb` and :func:`prbcas.evaluate`,
-a spatial one :func:`prbcas.spatial.fit_prb` and :func:`prbcas.spatial.evaluate` (Algorithm 2 in
-3D). Exit code 1 when some loads failed (the models are fitted and evaluated on the others) or the
+none, and a table printed; with ``--plot`` also DIR/prb_n{N}.png (planar members). A planar config
+uses :func:`prbcas.fit_prb` and :func:`prbcas.evaluate`, a spatial one :func:`prbcas.spatial.fit_prb`
+and :func:`prbcas.spatial.evaluate` (Algorithm 2 in 3D). Exit code 1 when some loads failed (the
+models are fitted and evaluated on the others) or the
 fit has no answer (nothing written).
 """
 
@@ -44,6 +45,9 @@ from .common import (
     write_all,
 )
 
+#: At most this many loads are drawn by ``--plot`` (evenly spaced through the load set).
+PLOT_LOADS = 12
+
 #: The library's hint about an argument of :func:`prbcas.spatial.fit_prb` that a config has no key for.
 _API_ONLY_HINT = ", or pass undetermined='continuum'"
 
@@ -60,6 +64,10 @@ def add_parser(subparsers, parents) -> None:
     add_solver_option(p)
     p.add_argument("--links", choices=("arc", "chord"), help="link lengths: arc (the paper's) or unloaded chords; "
                    "overrides [prb] links")
+    p.add_argument("--plot", action="store_true",
+                   help=f"also write DIR/prb_n{{N}}.png per DoF: the chain at its equilibria over the continuum "
+                   f"shapes (prbcas.plotting.plot_model; at most {PLOT_LOADS} loads, evenly spread in tip angle); "
+                   "planar members")
     p.set_defaults(func=run)
 
 
@@ -94,6 +102,8 @@ def planar(args) -> int:
     write_all(args, out, {names[n]: dumps(model_document(model, **_planar_extra(cfg, errs))).encode()
                           for n, model, errs in evaluated})
     print(_planar_table([(n, model, errs, out / names[n]) for n, model, errs in evaluated]))
+    if getattr(args, "plot", False):
+        _plot_planar(args, cfg, sol, evaluated, out)
     for text, dofs_warned in notes.items():
         report(f"warning ({'/'.join(map(str, dofs_warned))}-DoF): {text}")
     return _report_failures(sol, [(n, errs["n_failed_equilibrium"], len(sol) - sol.n_failed)
@@ -105,6 +115,8 @@ def spatial(args) -> int:
     if getattr(args, "links", None) == "chord":
         raise UsageError(f"--links chord applies to planar members only: {args.config} describes a spatial member, "
                          "whose PRB links are the arc lengths between its joints; drop --links")
+    if getattr(args, "plot", False):
+        raise UsageError(f"--plot draws planar members only: {args.config} describes a spatial member; drop --plot")
     cfg = load_spatial_config(args.config)
     dofs, names, out = _prepare(args, cfg)
     say(args, f"prbcas: solving {len(cfg.loads)} loads on {cfg.rod!r}")
@@ -124,6 +136,17 @@ def spatial(args) -> int:
     print(_spatial_table([(n, model, errs, out / names[n]) for n, model, errs in evaluated]))
     return _report_failures(sol, [(n, errs["n_failed_equilibrium"], errs["n_loads"] - errs["n_failed_continuum"])
                                   for n, _, errs in evaluated], "joint")
+
+
+def _plot_planar(args, cfg, sol, evaluated, out: Path) -> None:
+    """DIR/prb_n{N}.png per model (``--plot``), written by :func:`prbcas.plotting.save`; paths on stderr."""
+    from .. import plotting
+
+    for n, model, _ in evaluated:
+        fig, ax = plotting.figure(aspect=0.75)
+        plotting.plot_model(model, ax=ax, solution=sol, max_loads=PLOT_LOADS)
+        ax.set_title(f"{cfg.beam.name or 'member'}: {n}-DoF PRB model, {ax.get_title()}")
+        say(args, f"prbcas: wrote {plotting.save(fig, out / f'prb_n{n}.png')}")
 
 
 def _evaluate_planar(args, cfg, sol, dofs, models) -> tuple[list, dict]:
@@ -159,7 +182,8 @@ def _prepare(args, cfg) -> tuple[list, dict, Path]:
                           f"{cfg.source}; drop --dof or the lengths")
     cfg.solver = getattr(args, "solver", None) or cfg.solver
     names = {n: f"prb_n{n}.json" for n in dofs}
-    return dofs, names, check_output_dir(args.out, list(names.values()))
+    figures = [f"prb_n{n}.png" for n in dofs] if getattr(args, "plot", False) else []
+    return dofs, names, check_output_dir(args.out, [*names.values(), *figures])
 
 
 def _all_failed(sol, status: str) -> int:

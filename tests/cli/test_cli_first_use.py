@@ -141,3 +141,39 @@ def test_export_mjcf_options_are_refused_where_they_do_not_apply(tmp_path, capsy
     assert cli.main(["export", str(path), "--out", out, "--format", "mjcf", "--damping", "-1"]) == 2
     assert ">= 0" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()
+
+
+# -- item 9: `prbcas fit --plot` ------------------------------------------------------------------------------
+SMALL = """\
+[beam]
+name = "small tube"
+length = 27.0
+EI = "71000*pi*(0.406**4 - 0.203**4)/64"
+curvature = "1/27"
+[loads]
+kind = "polar"
+f = [0.0, 0.0075, 3]
+psi = [0.0, 6.283185307179586, 5]
+m = [0.0, 0.2, 3]
+[prb]
+dof = [3, 4]
+[mesh]
+intervals = 8
+degree = 4
+"""
+
+
+def test_fit_plot_writes_one_png_per_dof_beside_the_models(tmp_path, capsys):
+    from prbcas import cli
+
+    config = tmp_path / "small.toml"
+    config.write_text(SMALL, encoding="utf-8")
+    out = tmp_path / "out"
+    assert cli.main(["fit", str(config), "--out", str(out), "--plot"]) == 0
+    err = capsys.readouterr().err
+    assert sorted(p.name for p in out.iterdir()) == ["prb_n3.json", "prb_n3.png", "prb_n4.json", "prb_n4.png"]
+    for n in (3, 4):
+        assert (out / f"prb_n{n}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert f"prb_n{n}.png" in err
+    assert cli.main(["fit", str(config), "--out", str(tmp_path / "plain"), "-q"]) == 0  # no --plot, no figure
+    assert sorted(p.name for p in (tmp_path / "plain").iterdir()) == ["prb_n3.json", "prb_n4.json"]
