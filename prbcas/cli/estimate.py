@@ -14,6 +14,7 @@ it does a spatial config or model file (estimation from shape is planar only).
 from __future__ import annotations
 
 import csv
+import io
 import math
 import sys
 from pathlib import Path
@@ -21,21 +22,38 @@ from pathlib import Path
 from ..estimation.shape import estimate_wrench_from_shape
 from ..io.config import load_config
 from ..io.export import dumps, read_model
+from ..io.files import InputFileError, read_regular_file
 from .common import EXIT_FAILED, EXIT_OK, UsageError, is_spatial_config, is_spatial_model, positive_float
 
 _POINT_COLUMNS = ({"x", "y"}, {"x", "y", "s"})
 _CURVATURE_COLUMNS = ({"s", "kappa"},)
 
 
+#: Largest CSV file read (bytes): a shape of 10⁵ points is a few MB.
+MAX_CSV_BYTES = 64 * 2**20
+
+
 def read_csv_columns(path, allowed: tuple, what: str) -> dict:
-    """Columns of a CSV file with a header row, as lists of finite floats keyed by lower-case name."""
+    """Columns of a CSV file with a header row, as lists of finite floats keyed by lower-case name.
+
+    The file is read once as a regular file of at most :data:`MAX_CSV_BYTES`
+    (:func:`prbcas.io.files.read_regular_file`: a FIFO or a device is refused, never waited on), as
+    UTF-8 with or without a byte-order mark; a cell longer than the :mod:`csv` module's field limit
+    or any other malformed CSV is refused in one line naming the line.
+    """
     path = Path(path)
     spec = " or ".join(",".join(sorted(c)) for c in allowed)
     try:
-        with path.open(newline="", encoding="utf-8") as fh:
-            rows = [r for r in csv.reader(fh) if r and any(cell.strip() for cell in r)]
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ValueError(f"cannot read {what} file {str(path)!r}: {getattr(exc, 'strerror', None) or exc}") from None
+        text = read_regular_file(path, MAX_CSV_BYTES, f"{what} file").decode("utf-8-sig")
+    except InputFileError as exc:
+        raise ValueError(str(exc)) from None
+    except UnicodeDecodeError:
+        raise ValueError(f"cannot read {what} file {str(path)!r}: not UTF-8 text") from None
+    reader = csv.reader(io.StringIO(text, newline=""))
+    try:
+        rows = [r for r in reader if r and any(cell.strip() for cell in r)]
+    except csv.Error as exc:
+        raise ValueError(f"{what} file {str(path)!r} line {reader.line_num}: not valid CSV: {exc}") from None
     if not rows:
         raise ValueError(f"{what} file {str(path)!r} is empty (expected a header row with columns {spec})")
     header = [h.strip().lower() for h in rows[0]]

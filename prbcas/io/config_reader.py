@@ -3,10 +3,12 @@
 Shared by the planar config (:mod:`prbcas.planar.config`) and the spatial one
 (:mod:`prbcas.spatial.config`). Every failure is a :class:`ConfigError` whose one-line message names
 the file, the key, the bad value (shortened to 80 characters) and what is allowed.
-:func:`read_toml` reads a file of at most :data:`MAX_CONFIG_BYTES` with the standard library's
-:mod:`tomllib`; :class:`ConfigReader` checks numbers, integers, profiles (a number or an expression
-in s, validated by :class:`prbcas.core.profiles.expressions.SafeExpression`, never ``eval``),
-constants and load ranges, and the keys of a table. The section readers both kinds share are in
+:func:`read_toml` reads a regular file of at most :data:`MAX_CONFIG_BYTES`
+(:func:`prbcas.io.files.read_regular_file`: a FIFO or a device is refused, never waited on)
+with the standard library's :mod:`tomllib`; :class:`ConfigReader` checks numbers, integers,
+profiles (a number or an expression in s, validated by
+:class:`prbcas.core.profiles.expressions.SafeExpression`, never ``eval``), constants and load
+ranges, and the keys of a table. The section readers both kinds share are in
 :mod:`prbcas.io.config_sections`.
 """
 
@@ -18,6 +20,7 @@ import tomllib
 from pathlib import Path
 
 from ..core.profiles.expressions import ExpressionError, SafeExpression
+from .files import InputFileError, read_regular_file
 
 #: Largest config file read (bytes); a config is a few hundred bytes.
 MAX_CONFIG_BYTES = 1 * 2**20
@@ -127,22 +130,16 @@ def read_toml(path) -> dict:
     Raises
     ------
     ConfigError
-        Naming the file, if it is missing, a directory, unreadable, larger than
+        Naming the file, if it is missing, a directory, a FIFO or device, unreadable, larger than
         :data:`MAX_CONFIG_BYTES`, not UTF-8, not valid TOML or nested too deeply to parse.
     """
     path = Path(path)
     try:
-        with open(path, "rb") as fh:
-            raw = fh.read(MAX_CONFIG_BYTES + 1)
-        if len(raw) > MAX_CONFIG_BYTES:
-            raise ConfigError(f"{path}: the config file is larger than {MAX_CONFIG_BYTES} bytes")
-        return tomllib.loads(raw.decode("utf-8"))
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: no such config file") from None
-    except IsADirectoryError:
-        raise ConfigError(f"{path}: is a directory, expected a TOML config file") from None
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read: {exc.strerror}") from None
+        raw = read_regular_file(path, MAX_CONFIG_BYTES, "config file")
+    except InputFileError as exc:
+        raise ConfigError(str(exc)) from None
+    try:
+        return tomllib.loads(raw.decode("utf-8-sig"))
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: invalid TOML: {exc}") from None
     except RecursionError:

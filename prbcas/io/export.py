@@ -45,7 +45,14 @@ from ..planar.export import (  # the planar chain's names, importable from here 
     model_document,
 )
 from ..planar.export import KIND as PLANAR
-from .files import atomic_write_bytes, atomic_write_text, check_output_dir, commit_files
+from .files import (
+    InputFileError,
+    atomic_write_bytes,
+    atomic_write_text,
+    check_output_dir,
+    commit_files,
+    read_regular_file,
+)
 from .kinds import kind_of_document, kind_of_model
 
 __all__ = ["FUNCTION_NAMES", "C_NAME", "atomic_write_bytes", "atomic_write_text", "check_writable_dir", "dumps",
@@ -107,19 +114,20 @@ def read_model_document(path):
     Raises
     ------
     ValueError
-        Naming the file, if it cannot be read, is larger than
+        Naming the file, if it cannot be read, is not a regular file (a FIFO or a device: refused
+        before reading, :func:`prbcas.io.files.read_regular_file`), is larger than
         :data:`~prbcas.core.limits.MAX_MODEL_FILE_BYTES`, is not JSON or nests deeper than
         :data:`~prbcas.core.limits.MAX_NESTING`.
     """
     path = Path(path)
     try:
-        with open(path, "rb") as fh:
-            raw = fh.read(MAX_MODEL_FILE_BYTES + 1)
-    except OSError as exc:
-        raise ValueError(f"{path}: cannot read the model file: {exc.strerror or exc}") from None
-    if len(raw) > MAX_MODEL_FILE_BYTES:
-        raise ValueError(f"{path}: the model file is larger than {MAX_MODEL_FILE_BYTES} bytes; a model file of "
-                         f"{MAX_DOF} joints is a few tens of kB")
+        raw = read_regular_file(path, MAX_MODEL_FILE_BYTES, "model file")
+    except InputFileError as exc:
+        if exc.missing:
+            raise ValueError(f"{path}: cannot read the model file: No such file or directory") from None
+        if "larger than" in str(exc):
+            raise ValueError(f"{exc}; a model file of {MAX_DOF} joints is a few tens of kB") from None
+        raise
     try:
         data = json.loads(raw.decode("utf-8"))
     except UnicodeDecodeError:

@@ -14,6 +14,12 @@ name, nor a mixture of old and new files. So:
   during the swap and the previous files restored if any rename fails. Either all files are the
   new ones or all are as before.
 
+Two processes never commit into one folder at once: :func:`commit_files` holds an exclusive
+``flock`` on the folder itself during the swap (no lock file is left behind), so the folder holds the
+whole set of one of them. An input file is read by :func:`read_regular_file`: opened once, without
+blocking, refused unless it is a regular file, and read up to a size limit (a FIFO or ``/dev/zero``
+given as a config must neither hang the command nor fill its memory).
+
 Errors are ``ValueError`` for a path that cannot be used (an input error, found before any solve)
 and ``OSError`` for a write that failed (the previous files are unchanged).
 """
@@ -22,17 +28,119 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import fcntl
 import os
 import shutil
 import signal
+import stat
 import tempfile
 import threading
+import time
 from pathlib import Path
 
 #: Prefix of the staging folder that :func:`commit_files` creates beside the targets.
 STAGING_PREFIX = ".prbcas-staging-"
 #: Longest name :func:`tempfile.mkdtemp` gives the staging folder (prefix + 8 random characters).
 _STAGING_NAME_LENGTH = len(STAGING_PREFIX) + 8
+
+
+#: Longest a commit waits for another process's commit into the same folder (seconds).
+LOCK_TIMEOUT = 120.0
+
+
+class InputFileError(ValueError):
+    """An input file that cannot be read: missing, not a regular file, unreadable or too large.
+
+    ``missing`` is True when the path names no file.
+    """
+
+    def __init__(self, message: str, missing: bool = False):
+        super().__init__(message)
+        self.missing = missing
+
+
+def read_regular_file(path, limit: int, what: str = "file") -> bytes:
+    """The bytes of the regular file at ``path``, opened once and read up to ``limit`` bytes.
+
+    The file is opened with ``O_NONBLOCK`` (so a FIFO cannot hang the open) and checked with
+    ``fstat`` on the open descriptor (so the file checked is the file read): a FIFO, a device such as
+    ``/dev/zero``, a socket or a directory is refused before anything is read, and a file longer
+    than ``limit`` bytes is refused after reading at most ``limit + 1`` bytes.
+
+    Parameters
+    ----------
+    path : str or Path
+    limit : int
+        Largest size accepted, in bytes.
+    what : str
+        What the file is ("config file", "model file", ...), for the messages.
+
+    Raises
+    ------
+    InputFileError
+        A ValueError whose one-line message names the file and what is wrong.
+    """
+    shown = str(path)
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+    except FileNotFoundError:
+        raise InputFileError(f"{shown}: no such {what}", missing=True) from None
+    except IsADirectoryError:
+        raise InputFileError(f"{shown}: is a directory, expected a {what}") from None
+    except OSError as exc:
+        raise InputFileError(f"{shown}: cannot read the {what}: {exc.strerror or exc}") from None
+    try:
+        mode = os.fstat(fd).st_mode
+        if stat.S_ISDIR(mode):
+            raise InputFileError(f"{shown}: is a directory, expected a {what}")
+        if not stat.S_ISREG(mode):
+            kind = ("a FIFO (named pipe)" if stat.S_ISFIFO(mode) else "a device" if stat.S_ISCHR(mode)
+                    or stat.S_ISBLK(mode) else "a socket" if stat.S_ISSOCK(mode) else "not a regular file")
+            raise InputFileError(f"{shown}: is {kind}; the {what} must be a regular file")
+        os.set_blocking(fd, True)
+        chunks, size = [], 0
+        while size <= limit:
+            chunk = os.read(fd, min(1 << 20, limit + 1 - size))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            size += len(chunk)
+    except OSError as exc:
+        raise InputFileError(f"{shown}: cannot read the {what}: {exc.strerror or exc}") from None
+    finally:
+        os.close(fd)
+    if size > limit:
+        raise InputFileError(f"{shown}: the {what} is larger than {limit} bytes")
+    return b"".join(chunks)
+
+
+@contextlib.contextmanager
+def folder_lock(folder, timeout: float = LOCK_TIMEOUT):
+    """Hold an exclusive ``flock`` on ``folder`` (an existing directory) while the block runs.
+
+    Another process committing into the same folder waits (up to ``timeout`` seconds, then
+    ``OSError``), so two commands never interleave their files. A file system without ``flock``
+    (some network mounts) gives no lock rather than an error.
+    """
+    fd = os.open(folder, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0) | getattr(os, "O_CLOEXEC", 0))
+    try:
+        deadline = time.monotonic() + timeout
+        while True:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                if time.monotonic() > deadline:
+                    raise OSError(errno.EBUSY, f"another prbcas command has been writing into {folder} for "
+                                               f"{timeout:g} s") from None
+                time.sleep(0.05)
+            except OSError as exc:
+                if exc.errno in (errno.ENOLCK, errno.EOPNOTSUPP, errno.EINVAL):
+                    break
+                raise
+        yield
+    finally:
+        os.close(fd)  # releases the lock
 
 
 def _umask() -> int:
@@ -221,7 +329,8 @@ def commit_files(out_dir, files: dict, verify=None, remove=()) -> dict:
                 except Exception as exc:
                     raise OSError(errno.EIO, f"{name} is incomplete after writing (disk full or file-size "
                                              f"limit?): {' '.join(str(exc).split())[:200]}") from None
-        _swap(out, staging, list(files), [n for n in remove if n not in files])
+        with folder_lock(out):
+            _swap(out, staging, list(files), [n for n in remove if n not in files])
         _sync_dir(out)
     except BaseException:
         if staging is not None:

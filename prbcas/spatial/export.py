@@ -17,14 +17,24 @@ written as ``<name>.casadi`` (``casadi.Function.load``) and as C in ``spatial_pr
 
 from __future__ import annotations
 
-import json
+import difflib
+import numbers
 from pathlib import Path
 
 import casadi as ca
+import numpy as np
 
-from ..io.export import commit_functions, write_json
+from ..core.limits import MAX_DOF
+from ..io.export import commit_functions, read_model_document, write_json
 from ..io.kinds import ModelKind
+from ..planar.chain.model_data import check_stiffness_range, finite_real
 from .chain import SpatialPRBModel, spatial_chain_functions
+
+#: Keys of :meth:`SpatialPRBModel.to_dict`.
+DICT_KEYS = ("kind", "lengths", "stiffness", "phi0", "tip_offset", "info")
+#: Keys ``prbcas fit`` writes beside the model (provenance, errors): accepted and not interpreted.
+PROVENANCE_KEYS = ("config", "counts", "error_normalisers", "error_units", "errors", "errors_deg", "loads", "mesh",
+                   "method", "note", "rod", "solver", "versions")
 
 FUNCTION_NAMES = ("sprb_fk", "sprb_jacobian", "sprb_equilibrium_residual", "sprb_cartesian_compliance")
 C_NAME = "spatial_prb_model"
@@ -97,21 +107,86 @@ def write_spatial_model(model: SpatialPRBModel, path, **extra) -> Path:
     return write_json(path, spatial_model_document(model, **extra))
 
 
+def _shown(value) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _numbers(data, key: str, rows: int | None, width: int | None) -> None:
+    """``data[key]`` is a list of ``rows`` numbers (``width`` None) or of ``rows`` lists of ``width`` numbers."""
+    values = data[key]
+    if not isinstance(values, list):
+        raise ValueError(f"{key} must be a list, got {type(values).__name__}")
+    if len(values) > MAX_DOF:
+        raise ValueError(f"{key} has {len(values)} entries; a model has at most {MAX_DOF} joints "
+                         "(prbcas.core.limits.MAX_DOF)")
+    if rows is not None and len(values) != rows:
+        raise ValueError(f"{key} has {len(values)} entries, expected {rows} (one per joint)")
+    for i, v in enumerate(values):
+        items = [(f"{key}[{i}]", v)] if width is None else None
+        if width is not None:
+            if not isinstance(v, list) or len(v) != width:
+                raise ValueError(f"{key}[{i}] must be a list of {width} numbers, got {_shown(v)}")
+            items = [(f"{key}[{i}][{j}]", x) for j, x in enumerate(v)]
+        for name, x in items:
+            if isinstance(x, (bool, np.bool_)) or not isinstance(x, numbers.Real):
+                raise ValueError(f"{name} must be a number, got {_shown(x)}")
+            finite_real(x, name)
+
+
+def check_spatial_model_data(data) -> None:
+    """Raise ValueError, naming the key, unless ``data`` is a valid spatial model mapping.
+
+    The checks of the planar reader (:func:`prbcas.planar.chain.model_data.check_model_data`) for the
+    spatial chain: only :data:`DICT_KEYS` and :data:`PROVENANCE_KEYS` (an unknown key is named, with a
+    did-you-mean suggestion); ``lengths`` a flat list of at most :data:`prbcas.core.limits.MAX_DOF`
+    numbers, ``stiffness`` and ``phi0`` one list of 3 numbers per joint, ``tip_offset`` 3 numbers (no
+    strings, booleans or deeper lists); the stiffness within
+    :func:`~prbcas.planar.chain.model_data.check_stiffness_range`.
+    """
+    if not isinstance(data, dict) or data.get("kind") != "spatial-prb":
+        raise ValueError("not a spatial PRB model: expected a mapping with kind = 'spatial-prb'")
+    allowed = DICT_KEYS + PROVENANCE_KEYS
+    for key in data:
+        if key not in allowed:
+            close = difflib.get_close_matches(str(key), allowed, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise ValueError(f"unknown key {str(key)[:60]!r}{hint}; a spatial model has {', '.join(DICT_KEYS)}")
+    missing = [k for k in ("lengths", "stiffness", "phi0", "tip_offset") if k not in data]
+    if missing:
+        raise ValueError(f"spatial PRB model data lacks {', '.join(missing)}")
+    _numbers(data, "lengths", None, None)
+    n = len(data["lengths"])
+    _numbers(data, "stiffness", n, 3)
+    _numbers(data, "phi0", n, 3)
+    if not isinstance(data["tip_offset"], list) or len(data["tip_offset"]) != 3:
+        raise ValueError(f"tip_offset must be a list of 3 numbers, got {_shown(data['tip_offset'])}")
+    _numbers({"tip_offset": [data["tip_offset"]]}, "tip_offset", 1, 3)
+    if "info" in data and not isinstance(data["info"], dict):
+        raise ValueError(f"info must be a mapping, got {type(data['info']).__name__}")
+    check_stiffness_range([float(x) for row in data["stiffness"] for x in row])
+
+
+def spatial_model_from_document(data) -> SpatialPRBModel:
+    """A SpatialPRBModel from a model file's parsed JSON, checked strictly (:func:`check_spatial_model_data`)."""
+    check_spatial_model_data(data)
+    return SpatialPRBModel.from_dict({k: data[k] for k in DICT_KEYS if k in data})
+
+
 def read_spatial_model(path) -> SpatialPRBModel:
-    """Read a JSON spatial model file; a ValueError names the file and what is wrong."""
-    path = Path(path)
+    """Read a JSON spatial model file; a ValueError names the file and what is wrong.
+
+    Read as the planar model files are (:func:`prbcas.io.export.read_model_document`: a regular file of
+    at most :data:`prbcas.core.limits.MAX_MODEL_FILE_BYTES`, bounded nesting), then checked strictly
+    (:func:`check_spatial_model_data`).
+    """
+    data = read_model_document(path)
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ValueError(f"{path}: cannot read the model file: {exc.strerror or exc}") from None
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"{path}: not valid JSON (line {exc.lineno}: {exc.msg})") from None
-    try:
-        return SpatialPRBModel.from_dict(data)
+        return spatial_model_from_document(data)
     except (ValueError, TypeError) as exc:
-        raise ValueError(f"{path}: {exc}") from None
+        raise ValueError(f"{Path(path)}: {exc}") from None
 
 
 #: The spatial chain as the io dispatch sees it (registered by :mod:`prbcas.spatial.robots`).
 KIND = ModelKind(SpatialPRBModel, "spatial-prb", FUNCTION_NAMES, exported_functions, C_NAME, c_preamble,
-                 spatial_model_document, SpatialPRBModel.from_dict)
+                 spatial_model_document, spatial_model_from_document)
