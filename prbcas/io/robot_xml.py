@@ -11,12 +11,35 @@ and the Gazebo spring blocks.
 
 from __future__ import annotations
 
+import re
+import unicodedata
 import xml.etree.ElementTree as ET
 
 #: XML namespace of the ``<prbcas:…>`` elements of a URDF.
 NAMESPACE = "https://github.com/prbcas/prbcas/urdf"
 #: Colours of the segments and of the base segment.
 SEGMENT_RGBA, BASE_RGBA, TIP_RGBA = "0.2 0.45 0.8 1", "0.5 0.5 0.5 1", "0.85 0.2 0.2 1"
+
+
+#: Characters an XML 1.0 document cannot hold (outside #x9 | #xA | #xD | [#x20-#xD7FF] | [#xE000-#xFFFD] |
+#: [#x10000-#x10FFFF]): control characters such as NUL, lone surrogates, U+FFFE and U+FFFF.
+_NOT_XML = re.compile("[^\t\n\r\x20-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]")
+
+
+def check_xml_name(name, what: str = "name") -> str:
+    """``name`` if it is a non-empty string an XML attribute carries unchanged, else a one-line ValueError.
+
+    Refused: a name of only white space, any control character (NUL, tab, newline, DEL,
+    U+0080-U+009F, ...: an XML parser drops or rewrites them in an attribute, or cannot read them at
+    all), a lone surrogate and the non-characters U+FFFE/U+FFFF, which no XML document can hold.
+    """
+    if not isinstance(name, str) or not name.strip():
+        raise ValueError(f"{what} must be a non-empty string, got {name!r}")
+    for i, ch in enumerate(name):
+        if _NOT_XML.match(ch) or unicodedata.category(ch) in ("Cc", "Cs"):
+            raise ValueError(f"{what} must not contain control characters or lone surrogates: character "
+                             f"{i} is U+{ord(ch):04X} in {name[:60]!r}")
+    return name
 
 
 def num(value) -> str:
@@ -30,16 +53,25 @@ def vec(values) -> str:
 
 
 def xml_text(root: ET.Element) -> str:
-    """The indented document of ``root`` with an XML declaration, as UTF-8 text."""
+    """The indented document of ``root`` with an XML declaration, as UTF-8 text.
+
+    Raises ValueError if any text or attribute holds a character that no XML document can hold
+    (ElementTree writes them unchecked, giving a file that is not well-formed).
+    """
     ET.indent(root, space="  ")
-    return '<?xml version="1.0" encoding="utf-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+    text = '<?xml version="1.0" encoding="utf-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+    bad = _NOT_XML.search(text)
+    if bad:
+        raise ValueError(f"the XML would hold U+{ord(bad.group()):04X}, which no XML document can hold "
+                         f"(near {text[max(0, bad.start() - 40):bad.start()]!r})")
+    return text
 
 
 def robot_document(model, build, units, name: str, **options) -> str:
     """The document of ``build(model, units, name=name, **options)``, a writer's root element; ``name``
-    (the robot's or MuJoCo model's) must be a non-empty string."""
-    if not isinstance(name, str) or not name.strip():
-        raise ValueError(f"name must be a non-empty string, got {name!r}")
+    (the robot's or MuJoCo model's) must be a non-empty string without control characters
+    (:func:`check_xml_name`)."""
+    check_xml_name(name)
     return xml_text(build(model, units, name=name, **options))
 
 
