@@ -53,12 +53,12 @@ from .files import (
     commit_files,
     read_regular_file,
 )
-from .kinds import kind_of_document, kind_of_model
+from .kinds import OTHER_KINDS, kind_of_document, kind_of_model
 
 __all__ = ["FUNCTION_NAMES", "C_NAME", "atomic_write_bytes", "atomic_write_text", "check_writable_dir", "dumps",
            "write_json", "model_document", "write_model", "read_model", "read_model_document", "exported_functions",
            "export_model", "export_file_names", "commit_functions", "generated_c", "reload_check", "EXPORT_FORMATS",
-           "ROBOT_FILES", "robot_model_texts"]
+           "ROBOT_FILES", "URDF_MODEL_COPY", "robot_model_texts", "export_file_set", "stale_export_files"]
 
 
 # -- file writing (prbcas.io.files); the names stay importable from here ---------------------------
@@ -220,9 +220,11 @@ def export_model(model, out_dir, extra_files: dict | None = None) -> dict:
         :meth:`PRBModel.check_stiffness_range`. The Functions are its kind's
         (:func:`prbcas.planar.export.exported_functions`, :func:`prbcas.spatial.export.exported_functions`).
     out_dir : str or Path
-        Destination directory (created if needed). Existing files of the same names are replaced;
-        a ``prb_cartesian_stiffness.casadi`` of an earlier export is removed when the model has
-        fewer than 3 joints, so the folder never mixes two models.
+        Destination directory (created if needed). Existing files of the same names are replaced,
+        and every other file of an earlier export (:func:`stale_export_files`: a
+        ``prb_cartesian_stiffness.casadi`` when the model has fewer than 3 joints, the MJCF/URDF of
+        an earlier ``--format all``, the other kind's files) is removed in the same swap, so the
+        folder never mixes two models.
     extra_files : dict of str → str or bytes, optional
         Further files written in the same all-or-nothing swap (``prbcas export --format all`` puts
         the MJCF and URDF texts of :func:`robot_model_texts` here).
@@ -248,8 +250,7 @@ def export_model(model, out_dir, extra_files: dict | None = None) -> dict:
     """
     kind = kind_of_model(model, PLANAR)
     fns = kind.exported_functions(model)
-    stale = [f"{n}.casadi" for n in kind.function_names if n not in fns]
-    return commit_functions(out_dir, fns, kind.c_name, kind.c_preamble(model, list(fns)), extra_files, stale)
+    return commit_functions(out_dir, fns, kind.c_name, kind.c_preamble(model, list(fns)), extra_files)
 
 
 def commit_functions(out_dir, fns: dict, c_name: str, preamble: str, extra_files: dict | None = None,
@@ -259,8 +260,9 @@ def commit_functions(out_dir, fns: dict, c_name: str, preamble: str, extra_files
     The common writer of every model export (:func:`export_model`): the destination is checked first,
     the C code is generated and checked complete (:func:`generated_c`), then every file goes through
     one :func:`prbcas.io.files.commit_files` swap in which each ``.casadi`` file is reloaded and
-    evaluated (:func:`reload_check`). ``extra_files`` (name → text or bytes) join the same swap;
-    ``remove`` names stale files of an earlier export to delete in it.
+    evaluated (:func:`reload_check`). ``extra_files`` (name → text or bytes) join the same swap.
+    Every file of an earlier export that this one does not write (:func:`stale_export_files`), and
+    ``remove``, are deleted in it: the folder then holds this export's files alone.
 
     Returns
     -------
@@ -276,13 +278,46 @@ def commit_functions(out_dir, fns: dict, c_name: str, preamble: str, extra_files
         if name in files:
             raise ValueError(f"extra file {name!r} would replace an exported file")
         files[name] = text.encode() if isinstance(text, str) else bytes(text)
-    paths = commit_files(out_dir, files, verify=reload_check(fns), remove=list(remove))
+    def stale(out):  # listed while the folder is locked (prbcas.io.files.folder_lock)
+        return [*stale_export_files(out, files), *remove]
+
+    paths = commit_files(out_dir, files, verify=reload_check(fns), remove=stale)
     return {(name[: -len(".casadi")] if name.endswith(".casadi") else name): path for name, path in paths.items()}
 
 
 # -- rigid-robot formats (MJCF, URDF) ---------------------------------------------------------------
 #: ``prbcas export --format`` name → file written in the output directory.
 ROBOT_FILES = {"mjcf": "prb_model.xml", "urdf": "prb_model.urdf"}
+#: The model file ``prbcas export --format urdf`` copies beside the URDF (which has no springs).
+URDF_MODEL_COPY = "prb_model.json"
+
+
+def export_file_set() -> list:
+    """Every file name an export of any kind may write: the set ``prbcas export`` owns in a folder.
+
+    Each registered kind's ``<function>.casadi`` files and its C file with header, the rigid-robot
+    files (:data:`ROBOT_FILES`) and the model copy beside a URDF (:data:`URDF_MODEL_COPY`).
+    """
+    names = []
+    for kind in (PLANAR, *OTHER_KINDS.values()):
+        names += [f"{n}.casadi" for n in kind.function_names] + [f"{kind.c_name}.c", f"{kind.c_name}.h"]
+    return [*dict.fromkeys(names), *ROBOT_FILES.values(), URDF_MODEL_COPY]
+
+
+def stale_export_files(out_dir, written) -> list:
+    """The files of an earlier export in ``out_dir`` that an export writing ``written`` leaves out.
+
+    An export replaces the whole set it owns (:func:`export_file_set`), so that a folder never holds
+    a 3-DoF MJCF beside 10-DoF C code, or planar ``prb_*.casadi`` beside spatial ``sprb_*`` ones.
+    :data:`URDF_MODEL_COPY` is an earlier export's only beside that export's URDF: a
+    ``prb_model.json`` without a ``prb_model.urdf`` is the user's own model file and is kept.
+    """
+    out = Path(out_dir)
+    written = set(written)
+    stale = [n for n in export_file_set() if n not in written and (out / n).is_file()]
+    if URDF_MODEL_COPY in stale and ROBOT_FILES["urdf"] not in stale:
+        stale.remove(URDF_MODEL_COPY)
+    return stale
 #: Formats of ``prbcas export --format`` (``all`` is every one of them).
 EXPORT_FORMATS = ("casadi", *ROBOT_FILES)
 

@@ -115,14 +115,15 @@ def read_regular_file(path, limit: int, what: str = "file") -> bytes:
 
 
 @contextlib.contextmanager
-def folder_lock(folder, timeout: float = LOCK_TIMEOUT):
+def folder_lock(folder, timeout: float | None = None):
     """Hold an exclusive ``flock`` on ``folder`` (an existing directory) while the block runs.
 
-    Another process committing into the same folder waits (up to ``timeout`` seconds, then
-    ``OSError``), so two commands never interleave their files. A file system without ``flock``
+    Another process committing into the same folder waits (up to ``timeout`` seconds, by default
+    :data:`LOCK_TIMEOUT`, then ``OSError``), so two commands never interleave their files. A file system without ``flock``
     (some network mounts) gives no lock rather than an error.
     """
     fd = os.open(folder, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0) | getattr(os, "O_CLOEXEC", 0))
+    timeout = LOCK_TIMEOUT if timeout is None else timeout
     try:
         deadline = time.monotonic() + timeout
         while True:
@@ -289,9 +290,10 @@ def commit_files(out_dir, files: dict, verify=None, remove=()) -> dict:
     verify : callable, optional
         ``verify(name, path)`` raising an exception if the staged file ``path`` is not usable
         (for example, a reload). Called for every file before anything is replaced.
-    remove : iterable of str
+    remove : iterable of str, or callable
         Names of files in ``out_dir`` that belong to the same output but are not written this time
-        (a stale file of a previous, larger export): removed in the same all-or-nothing swap.
+        (a stale file of a previous, larger export): removed in the same all-or-nothing swap. A
+        callable ``remove(out_dir)`` returning them is called while the folder is locked.
 
     Returns
     -------
@@ -329,8 +331,9 @@ def commit_files(out_dir, files: dict, verify=None, remove=()) -> dict:
                 except Exception as exc:
                     raise OSError(errno.EIO, f"{name} is incomplete after writing (disk full or file-size "
                                              f"limit?): {' '.join(str(exc).split())[:200]}") from None
-        with folder_lock(out):
-            _swap(out, staging, list(files), [n for n in remove if n not in files])
+        with folder_lock(out):  # the stale files are listed under the lock: another commit may just have ended
+            stale = list(remove(out) if callable(remove) else remove)
+            _swap(out, staging, list(files), [n for n in stale if n not in files])
         _sync_dir(out)
     except BaseException:
         if staging is not None:
