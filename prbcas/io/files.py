@@ -119,8 +119,8 @@ def folder_lock(folder, timeout: float | None = None):
     """Hold an exclusive ``flock`` on ``folder`` (an existing directory) while the block runs.
 
     Another process committing into the same folder waits (up to ``timeout`` seconds, by default
-    :data:`LOCK_TIMEOUT`, then ``OSError``), so two commands never interleave their files. A file system without ``flock``
-    (some network mounts) gives no lock rather than an error.
+    :data:`LOCK_TIMEOUT`, then ``OSError``), so two commands never interleave their files. A file
+    system without ``flock`` (some network mounts) gives no lock rather than an error.
     """
     fd = os.open(folder, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0) | getattr(os, "O_CLOEXEC", 0))
     timeout = LOCK_TIMEOUT if timeout is None else timeout
