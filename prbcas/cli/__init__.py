@@ -14,8 +14,9 @@ Exit codes: 0 on success; 2 on a usage or input error, found before any solve an
 created; 1 when a solver failed (after writing what could be written, with the number of failed
 loads); 3 when an output could not be written (disk full, file-size limit): nothing is half-written,
 the previous files stay as they were; 130 when interrupted (Ctrl-C), whatever the phase, with nothing
-half-written. Every error is one line on stderr, never a traceback. Progress bars go to stderr and
-are off with ``--quiet`` or when stderr is not a terminal.
+half-written, and likewise 143 for SIGTERM and 129 for SIGHUP. Every error is one line on stderr,
+never a traceback. Progress bars go to stderr and are off with ``--quiet`` or when stderr is not a
+terminal.
 
 One module per subcommand (:mod:`~prbcas.cli.solve`, :mod:`~prbcas.cli.fit`,
 :mod:`~prbcas.cli.export`, :mod:`~prbcas.cli.estimate`, :mod:`~prbcas.cli.reproduce`), each with its
@@ -78,15 +79,21 @@ def build_parser() -> Parser:
     return parser
 
 
-def _handle_interrupts(flag: list):
-    """Install a SIGINT handler that records the interrupt; returns the previous handler (or None).
+#: The signals a command treats as Ctrl-C: stop, remove what was staged, write nothing, one line.
+INTERRUPT_SIGNALS = tuple(getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name))
 
-    The first Ctrl-C raises KeyboardInterrupt and is recorded, so that whatever exception CasADi
-    turns it into on the way (a failed solve, a RuntimeError, a None result) still ends as an
-    interrupt; later ones are ignored so the clean-up (removing staged files) can finish.
+
+def _handle_interrupts(flag: list) -> dict:
+    """Install handlers of :data:`INTERRUPT_SIGNALS` that record the signal; returns the previous handlers.
+
+    The first SIGINT, SIGTERM or SIGHUP raises KeyboardInterrupt and is recorded, so that whatever
+    exception CasADi turns it into on the way (a failed solve, a RuntimeError, a None result) still
+    ends as an interrupt, and the staging folder of a write under way is removed (a SIGTERM or
+    SIGHUP used to kill the process and leave it behind); later ones are ignored so the clean-up
+    can finish.
     """
     if threading.current_thread() is not threading.main_thread():
-        return None
+        return {}
 
     def on_interrupt(signum, frame):
         if flag:
@@ -94,14 +101,23 @@ def _handle_interrupts(flag: list):
         flag.append(signum)
         raise Interrupted()
 
-    return signal.signal(signal.SIGINT, on_interrupt)
+    return {signum: signal.signal(signum, on_interrupt) for signum in INTERRUPT_SIGNALS}
+
+
+def _interrupt_exit(interrupted: list) -> int:
+    """Report an interrupt in one line; 130 for Ctrl-C, 128 + the signal's number for SIGTERM/SIGHUP."""
+    signum = interrupted[0] if interrupted else signal.SIGINT
+    if signum == signal.SIGINT:
+        print("prbcas: interrupted; nothing was written", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    print(f"prbcas: interrupted by {signal.Signals(signum).name}; nothing was written", file=sys.stderr)
+    return 128 + int(signum)
 
 
 def _error_exit(exc: BaseException, interrupted: list) -> int | None:
     """Print ``exc`` as one line on stderr and return its exit code; None for a bug (re-raised)."""
     if interrupted or isinstance(exc, KeyboardInterrupt):
-        print("prbcas: interrupted; nothing was written", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return _interrupt_exit(interrupted)
     if isinstance(exc, (UsageError, ConfigError, ValueError)):
         # input validated by the library (a config, a model file, a wrench, lengths, a path, ...)
         print(f"prbcas: error: {one_line(exc)}", file=sys.stderr)
@@ -140,5 +156,5 @@ def main(argv=None) -> int:
             raise
         return code
     finally:
-        if previous is not None:
-            signal.signal(signal.SIGINT, previous)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
