@@ -15,9 +15,12 @@ Eq. (14): k_ia = Σ_q τ_ia^q Δφ_ia^q / Σ_q (Δφ_ia^q)². In-plane loads giv
 the planar τ, so k_i2 is exactly the planar fit's k_i.
 
 An axis that no load deflects (twist under in-plane loads) has no stiffness by Eq. (14):
-``undetermined="error"`` (default) refuses the fit; ``"continuum"`` sets it to the rod's stiffness
-about that axis averaged over the segment, divided by the segment length (the small-deflection value
-of a uniform interior segment), and lists the axes in ``model.info["undetermined"]``.
+``undetermined="error"`` (default) refuses the fit; ``"continuum"`` sets it by the compliance over
+the span between the midpoints of the segments the joint connects (for the base joint, from the clamp
+to the first midpoint), k_ia = 1/∫ ds/K_a(s) (:func:`prbcas.spatial.stability.joint_stiffness`): what
+Eq. (14) gives the fitted joints of a uniform rod on pure moments, 2EI/l_1 at the base and
+2EI/(l_{i−1} + l_i) further on, where a chord turns by half the arc's angle at the base joint; it
+lists the axes in ``model.info["undetermined"]``.
 """
 
 from __future__ import annotations
@@ -35,6 +38,7 @@ from .loads import SpatialLoadSet
 from .member import Rod
 from .rotations import BASE_FRAME, log_so3, rotation_between
 from .solve import RodBatchSolution, solve_rods
+from .stability import joint_stiffness
 
 AXES = ("bend_d1", "bend_d2", "twist")
 UNDETERMINED = ("error", "continuum")
@@ -175,10 +179,9 @@ def _fit_one(rod, sol, n, lengths, n_failed, undetermined) -> SpatialPRBModel:
             raise ValueError(f"no load deflects {', '.join(pairs[:6])}{' …' if len(pairs) > 6 else ''}: their "
                              "stiffness is undetermined by Eq. (14); add loads that do, or pass "
                              "undetermined='continuum'")
-        s = np.concatenate([[0.0], np.cumsum(l)])
+        rule = joint_stiffness(rod, l)
         for i, a in zip(*np.nonzero(none)):
-            grid = np.linspace(s[i], min(s[i + 1], S), 33)
-            k[i, a] = float(np.trapezoid(rod.stiffness(grid)[:, a], grid)) / l[i] ** 2
+            k[i, a] = float(rule[i, a])
             filled.append([int(i + 1), AXES[a]])
     if (k <= 0).any():
         bad = [f"joint {i + 1} {AXES[a]}" for i, a in zip(*np.nonzero(k <= 0))]

@@ -1,4 +1,4 @@
-"""Solving the spatial rod's collocation equations for one wrench: Newton, IPOPT, acceptance, resolution.
+"""Solving the spatial rod's collocation equations for one wrench: Newton, IPOPT, acceptance, checks.
 
 Both solvers work on the same discrete equations G(z; w) = 0 of :mod:`prbcas.spatial.collocation`
 (the Kirchhoff rod's p′ = d3, q′ = ½ q ⊗ (0, u), u = K⁻¹ Rᵀ m + u0 with m(s) = M + (p(S) − p(s)) × F):
@@ -14,8 +14,12 @@ it the spatial physics (:class:`RodSolvers`). Every solution is accepted by one 
 solver said (:meth:`RodSolvers.accepted`): finite, and ‖G(z; w)‖∞ <= ``options.residual_tol`` (rows
 dimensionless, O(h·|u|)). An accepted solution is then checked a posteriori
 (:meth:`RodSolvers.post_check`): the mesh must resolve it (:meth:`RodSolvers.resolution`), else it
-fails as :attr:`Status.MESH_TOO_COARSE`. Outcomes are :class:`prbcas.Status` members with the detail
-in a message.
+fails as :attr:`Status.MESH_TOO_COARSE`; and it must be stable (:mod:`prbcas.spatial.stability`:
+the energy Hessian for a pure force, the quasi-static test with a moment). Past a bifurcation the
+solvers (feasibility solvers, with no preference for minima) land on the unstable branch as readily
+as on a stable one; such a load is re-solved along the stable branch (:func:`stabilise`:
+:attr:`Status.SUCCESS_STABILISED`) or fails as :attr:`Status.UNSTABLE`, so a sweep never seeds from
+an unstable state. Outcomes are :class:`prbcas.Status` members with the detail in a message.
 """
 
 from __future__ import annotations
@@ -25,14 +29,15 @@ import numpy as np
 
 from ..core.checks import check_wrench as _check_wrench
 from ..core.continuation import Ramp
-from ..core.fallback import SOLVER_CHOICES, Attempt, ContinuationPolicy, Outcome, check_solver, solve_load
+from ..core.fallback import SOLVER_CHOICES, Attempt, ContinuationPolicy, Outcome, check_solver, continuation, solve_load
 from ..core.options import RodOptions
 from ..core.status import Status
 from .collocation import RodCollocation
 from .newton import BlockNewton
+from .stability import MAX_STABILITY_LINKS, RodStability, Verdict, stability_for
 
 __all__ = ["RodSolvers", "solvers_for", "Outcome", "SOLVER_CHOICES", "check_solver", "check_wrench",
-           "unloaded_outcome", "ROD_RAMP", "ROD_CONTINUATION"]
+           "unloaded_outcome", "ROD_RAMP", "ROD_CONTINUATION", "stabilise", "perturbation", "STABLE_RAMP"]
 
 #: Continuation steps of the rod: Δλ from 1/4, doubled after a success up to 1/2, halved after a
 #: failure down to 1e-6, at most 400 steps, each from the secant prediction of the last two.
@@ -130,12 +135,37 @@ class RodSolvers:
         return False, (f"mesh too coarse: the tip moves by {gap / S:.2g}·S between Gauss rules (tolerance "
                        f"{tol:g}·S); refine the mesh (more intervals than {col.mesh.intervals})")
 
+    @property
+    def stability(self) -> RodStability | None:
+        """The stability test of this collocation (:mod:`prbcas.spatial.stability`), built on first use;
+        None if no chain of the test follows the unloaded rod."""
+        return stability_for(self.col, unloaded_outcome(self).z, self.options)
+
+    def assess(self, z, w) -> Verdict:
+        """The stability :class:`Verdict` of the solution ``z`` under ``w`` (stable at w = 0: A = K)."""
+        w = np.asarray(w, dtype=float)
+        if not w.any():
+            return Verdict(True)
+        test = self.stability
+        if test is None:
+            return Verdict(False, note="no chain of the stability test follows the unloaded rod (it turns by π "
+                                       f"within 1/{MAX_STABILITY_LINKS} of its length)")
+        return test.assess(z, w)
+
     def post_check(self, out: Outcome, w) -> Outcome:
-        """Mesh resolution of an accepted load: ``out``, or its MESH_TOO_COARSE failure."""
+        """The a-posteriori checks of an accepted load: the mesh must resolve it (else
+        MESH_TOO_COARSE), and it must be stable; an unstable one is replaced by :func:`stabilise`."""
         resolved, message = self.resolution(out.z)
-        if resolved:
+        if not resolved:
+            return Outcome(out.z * np.nan, False, Status.MESH_TOO_COARSE, message, out.iterations, out.solver)
+        w = np.asarray(w, dtype=float)
+        verdict = self.assess(out.z, w)
+        if verdict.stable:
             return out
-        return Outcome(out.z * np.nan, False, Status.MESH_TOO_COARSE, message, out.iterations, out.solver)
+        if verdict.mode is None:
+            return Outcome(out.z * np.nan, False, Status.UNSTABLE, f"stability could not be tested: {verdict.note}",
+                           out.iterations, out.solver)
+        return stabilise(self, out, w, verdict)
 
 
 def solvers_for(col: RodCollocation, options: RodOptions | None = None) -> RodSolvers:
@@ -160,3 +190,68 @@ def unloaded_outcome(sv: RodSolvers) -> Outcome:
         return out
 
     return sv.col.cached(("unloaded", sv.options), build)
+
+
+#: Steps of the stable-branch continuation of :func:`stabilise`: smaller than :data:`ROD_RAMP`'s, so
+#: that a step does not jump across a bifurcation; a step that lands on an unstable state is halved.
+STABLE_RAMP = Ramp(first_step=0.1, max_step=0.2, grow=1.5, min_step=1e-4, max_steps=200, predict=True)
+#: Size of the symmetry-breaking wrench of :func:`stabilise`, relative to the load (|F| + |M|/S).
+PERTURBATION = 0.05
+
+
+class _StableBranch:
+    """The rod's solvers at the loads ``offset + w``, accepting stable states only (for :func:`stabilise`)."""
+
+    continuation = ContinuationPolicy(ramp=STABLE_RAMP, solvers=None, retry_from="prediction")
+
+    def __init__(self, sv: RodSolvers, offset):
+        self.sv, self.offset = sv, np.asarray(offset, dtype=float)
+
+    def run(self, solver, z0, w, memo=None) -> Attempt:
+        load = self.offset + w
+        a = self.sv.run(solver, z0, load)
+        if a.ok and not self.sv.assess(a.z, load).stable:
+            return Attempt(a.z, False, Status.UNSTABLE, f"{a.message}: unstable", a.iterations)
+        return a
+
+
+def perturbation(verdict, w, S: float) -> np.ndarray:
+    """The symmetry-breaking wrench along the unstable mode v: a force along its tip displacement
+    J_p v, or a moment along its tip rotation J_ω v where the tip does not move (|J_p v| < 0.1·S·|J_ω v|),
+    of size :data:`PERTURBATION`·(|F| + |M|/S) (times S for a moment)."""
+    dp, dth = verdict.tip_motion()
+    size = PERTURBATION * (np.linalg.norm(w[:3]) + np.linalg.norm(w[3:6]) / S)
+    if np.linalg.norm(dp) >= 0.1 * S * np.linalg.norm(dth):
+        return np.concatenate([size * dp / np.linalg.norm(dp), np.zeros(3)])
+    return np.concatenate([np.zeros(3), size * S * dth / np.linalg.norm(dth)])
+
+
+def stabilise(sv: RodSolvers, out: Outcome, w, verdict) -> Outcome:
+    """A stable equilibrium for a load where the solver reached an unstable one (past a bifurcation).
+
+    A feasibility solver has no preference for minima, so the stable branch is followed instead:
+    load continuation from the unloaded state to the load perturbed by a small symmetry-breaking
+    wrench along the unstable mode (:func:`perturbation`), then continuation of the perturbation
+    back to zero, each step accepted only where stable (:class:`_StableBranch`); if that branch ends
+    before the perturbation is gone, the same with the opposite perturbation. The outcome is
+    :attr:`Status.SUCCESS_STABILISED`, or :attr:`Status.UNSTABLE` (z all NaN) if no stable
+    equilibrium is found.
+    """
+    S, it = sv.col.rod.length, out.iterations
+    test = "energy Hessian" if not w[3:6].any() else "tangent stiffness (quasi-static test)"
+    found = (f"{out.solver} reached an unstable equilibrium: the {test} of the {verdict.mode.size // 3}-link "
+             f"chain at the rod's shape has the eigenvalue {verdict.margin:.3g}·max k")
+    z_unloaded = unloaded_outcome(sv).z
+    for dw in (perturbation(verdict, w, S), -perturbation(verdict, w, S)):
+        there = continuation(_StableBranch(sv, np.zeros(6)), w + dw, z_unloaded, "newton", it, found)
+        it = there.iterations
+        if not there.success:
+            continue
+        back = continuation(_StableBranch(sv, w + dw), -dw, there.z, "newton", it, found)
+        it = back.iterations
+        if back.success and sv.resolution(back.z)[0]:
+            return Outcome(back.z, True, Status.SUCCESS_STABILISED,
+                           f"stable equilibrium by continuation along a symmetry-breaking perturbation; {found}",
+                           it, "continuation")
+    return Outcome(out.z * np.nan, False, Status.UNSTABLE, f"only an unstable equilibrium was found; {found}", it,
+                   out.solver)
