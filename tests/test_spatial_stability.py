@@ -226,3 +226,18 @@ def test_stable_loads_are_unchanged(monkeypatch):
     without = solve_rods(rod, loads)
     assert with_check.success.all()
     assert np.array_equal(with_check.Z, without.Z)
+
+
+def test_chain_is_placed_as_the_fit_places_its_joints():
+    """The test's chain configuration (quaternions) is fit.chain_configuration's (matrices)."""
+    from prbcas.spatial.fit import chain_configuration
+
+    rod = Rod.ctr_inner_tube()
+    sol = solve_rod(rod, [0.004, -0.003, 0.005, 0.05, -0.1, 0.08])
+    test = solvers_for(discretise_rod(rod), None).stability
+    phi, _ = chain_configuration(sol, np.full(test.links, rod.length / test.links), rod.length)
+    mine, frames = test.configuration(sol.z, frames=True)
+    assert np.allclose(mine, phi, rtol=0, atol=1e-13)
+    A, r, _, _ = test.chain.tangent(mine, sol.wrench, frames)  # the links' frames as given, or rebuilt
+    A2, r2, _, _ = test.chain.tangent(mine, sol.wrench)
+    assert np.allclose(A, A2, rtol=0, atol=1e-12 * np.abs(A).max()) and np.allclose(r, r2, rtol=0, atol=1e-12)

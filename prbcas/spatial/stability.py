@@ -65,8 +65,8 @@ from .rotations import quat_to_matrix
 STABILITY_LINKS = 32
 #: A shape whose joint rotations exceed this (rad) is tested on a chain of twice the links, up to
 #: MAX_STABILITY_LINKS (the chain's error grows with the rotation per link).
-MAX_JOINT_ROTATION = 0.25
-MAX_STABILITY_LINKS = 512
+MAX_JOINT_ROTATION = 0.5
+MAX_STABILITY_LINKS = 128
 #: An eigenvalue above −NEUTRAL_TOL·max(k) counts as non-negative (round-off of a neutral direction).
 NEUTRAL_TOL = 1e-9
 #: Bound of ‖∂(J_l(φ)ᵀμ)/∂φ‖₂/|μ| for |φ| <= π (b + |b′/t|t² + 4ct + 2|c′/t|t³ of
@@ -94,18 +94,6 @@ def joint_stiffness(rod, lengths) -> np.ndarray:
     return 1.0 / (compliance * (b - a)[:, None])
 
 
-def exp_so3_np(phi: np.ndarray) -> np.ndarray:
-    """Rodrigues' formula for rotation vectors (..., 3) → (..., 3, 3)."""
-    t2 = np.sum(phi * phi, axis=-1)
-    t = np.sqrt(t2)
-    small = t2 < 1e-8
-    ts = np.where(small, 1.0, t)
-    a = np.where(small, 1 - t2 / 6 + t2 * t2 / 120, np.sin(ts) / ts)
-    b = np.where(small, 0.5 - t2 / 24 + t2 * t2 / 720, (1 - np.cos(ts)) / ts**2)
-    P = hat(phi)
-    return np.eye(3) + a[..., None, None] * P + b[..., None, None] * (P @ P)
-
-
 def hat(v: np.ndarray) -> np.ndarray:
     """v̂ (..., 3, 3) with v̂ a = v × a, for vectors (..., 3)."""
     out = np.zeros(v.shape[:-1] + (3, 3))
@@ -114,40 +102,39 @@ def hat(v: np.ndarray) -> np.ndarray:
     return out
 
 
-#: Taylor coefficients in t² of b, c, b′/t and c′/t (used for t² < 1e-2, truncation error < 1e-15).
-_B_SERIES = (1 / 2, -1 / 24, 1 / 720, -1 / 40320, 1 / 3628800)
-_C_SERIES = (1 / 6, -1 / 120, 1 / 5040, -1 / 362880, 1 / 39916800)
-_DB_SERIES = (-1 / 12, 1 / 180, -1 / 6720, 1 / 453600, -1 / 47900160)
-_DC_SERIES = (-1 / 60, 1 / 1260, -1 / 60480, 1 / 4989600, -1 / 622702080)
+#: Taylor coefficients in t² (columns t⁰, t², …, t⁸) of sin t/t, b, c, b′/t and c′/t of
+#: :func:`left_jacobian_terms`, used for t² < 1e-2 (truncation error below 1e-15 there).
+_SERIES = np.array([(1.0, -1 / 6, 1 / 120, -1 / 5040, 1 / 362880),
+                    (1 / 2, -1 / 24, 1 / 720, -1 / 40320, 1 / 3628800),
+                    (1 / 6, -1 / 120, 1 / 5040, -1 / 362880, 1 / 39916800),
+                    (-1 / 12, 1 / 180, -1 / 6720, 1 / 453600, -1 / 47900160),
+                    (-1 / 60, 1 / 1260, -1 / 60480, 1 / 4989600, -1 / 622702080)])
 
 
-def _series(t2, small, closed, coeffs):
-    """``closed`` where not ``small``, else the series Σ c_k t^{2k}."""
-    return np.where(small, sum(c * t2**k for k, c in enumerate(coeffs)), closed)
-
-
-def left_jacobian_terms(phi: np.ndarray):
-    """b, c, b′/t, c′/t of J_l(φ) = I + b φ̂ + c φ̂², b = (1 − cos t)/t², c = (t − sin t)/t³, t = |φ|."""
+def left_jacobian_terms(phi: np.ndarray) -> np.ndarray:
+    """Rows sin t/t, b, c, b′/t, c′/t (5, n) for rotation vectors φ (n, 3), t = |φ|: the coefficients
+    of exp(φ̂) = I + (sin t/t) φ̂ + b φ̂² and of the left Jacobian J_l(φ) = I + b φ̂ + c φ̂²,
+    b = (1 − cos t)/t², c = (t − sin t)/t³, with the derivatives of b and c (divided by t)."""
     t2 = np.sum(phi * phi, axis=-1)
     small = t2 < 1e-2
-    t = np.where(small, 1.0, np.sqrt(t2))
+    t = np.sqrt(np.where(small, 1.0, t2))
     sin, cos = np.sin(t), np.cos(t)
-    b = _series(t2, small, (1 - cos) / t**2, _B_SERIES)
-    c = _series(t2, small, (t - sin) / t**3, _C_SERIES)
-    db = _series(t2, small, (t * sin - 2 * (1 - cos)) / t**4, _DB_SERIES)
-    dc = _series(t2, small, ((1 - cos) * t - 3 * (t - sin)) / t**5, _DC_SERIES)
-    return b, c, db, dc
+    out = np.array([sin / t, (1 - cos) / t**2, (t - sin) / t**3, (t * sin - 2 * (1 - cos)) / t**4,
+                    ((1 - cos) * t - 3 * (t - sin)) / t**5])
+    if small.any():
+        out[:, small] = _SERIES @ (t2[small][None, :] ** np.arange(5)[:, None])
+    return out
 
 
 def _dtau_own(phi, mu, b, c, db, dc):
-    """∂(J_l(φ)ᵀμ)/∂φ at fixed μ, per joint (n, 3, 3) (module notes; J_lᵀμ = μ + b μ̂φ + c(φ(φ·μ) − t²μ))."""
-    t2 = np.sum(phi * phi, axis=-1)[:, None, None]
-    pm = np.sum(phi * mu, axis=-1)[:, None, None]
-    M = hat(mu)
-    outer = lambda a, v: a[:, :, None] * v[:, None, :]  # noqa: E731
-    return (b[:, None, None] * M + db[:, None, None] * outer(np.einsum("nab,nb->na", M, phi), phi)
-            + c[:, None, None] * (outer(phi, mu) + pm * np.eye(3) - 2 * outer(mu, phi))
-            + dc[:, None, None] * outer(phi * pm[:, :, 0] - t2[:, :, 0] * mu, phi))
+    """∂(J_l(φ)ᵀμ)/∂φ at fixed μ, per joint (n, 3, 3) (module notes): from J_lᵀμ = μ + b μ̂φ +
+    c(φ(φ·μ) − t²μ), it is b μ̂ + c (φ·μ) I + c φμᵀ + g φᵀ with g = b′/t (μ × φ) − 2cμ + c′/t (φ(φ·μ) − t²μ)."""
+    t2 = np.sum(phi * phi, axis=1)[:, None]
+    pm = np.sum(phi * mu, axis=1)[:, None]
+    g = db[:, None] * np.cross(mu, phi) - 2 * c[:, None] * mu + dc[:, None] * (phi * pm - t2 * mu)
+    D = b[:, None, None] * hat(mu) + (c[:, None] * phi)[:, :, None] * mu[:, None, :] + g[:, :, None] * phi[:, None, :]
+    D[:, [0, 1, 2], [0, 1, 2]] += c[:, None] * pm
+    return D
 
 
 class ChainTangent:
@@ -165,21 +152,28 @@ class ChainTangent:
         self._lower = blocks > 0
         self._kdiag = np.diag(self.k.ravel())
 
-    def tangent(self, phi, w):
+    def tangent(self, phi, w, frames=None):
         """A = K − ∂(Jᵀw)/∂φ (3n × 3n), the residual r = K(φ − φ0) − Jᵀw (3n), the tip Jacobian
-        blocks −r̂_jΩ_j and Ω_j (n, 3, 3 each), at joint coordinates ``phi`` (n, 3) and wrench ``w``."""
+        blocks −r̂_jΩ_j and Ω_j (n, 3, 3 each), at joint coordinates ``phi`` (n, 3) and wrench ``w``.
+
+        ``frames`` (n + 1, 3, 3), the clamp's and the links' F_j, may be given if known (they are
+        F_j = F_{j−1} exp(φ̂_j))."""
         n, phi = self.n, np.asarray(phi, dtype=float).reshape(self.n, 3)
         force, moment = np.asarray(w[:3], dtype=float), np.asarray(w[3:6], dtype=float)
-        E = exp_so3_np(phi)
-        F = np.empty((n + 1, 3, 3))
-        F[0] = self.base
-        for i in range(n):
-            F[i + 1] = F[i] @ E[i]
+        sinc, b, c, db, dc = left_jacobian_terms(phi)
+        P = hat(phi)
+        P2 = P @ P
+        if frames is None:
+            E = np.eye(3) + sinc[:, None, None] * P + b[:, None, None] * P2  # exp(φ̂_j), Rodrigues
+            F = np.empty((n + 1, 3, 3))
+            F[0] = self.base
+            for i in range(n):
+                F[i + 1] = F[i] @ E[i]
+        else:
+            F = frames
         o = np.concatenate([np.zeros((1, 3)), np.cumsum(self.l[:, None] * F[1:, :, 2], axis=0)])
         r = o[-1] - o[:-1]  # tip relative to joint j
-        b, c, db, dc = left_jacobian_terms(phi)
-        P = hat(phi)
-        Jl = np.eye(3) + b[:, None, None] * P + c[:, None, None] * (P @ P)
+        Jl = np.eye(3) + b[:, None, None] * P + c[:, None, None] * P2
         Om = F[:-1] @ Jl  # joint axes in the base frame
         Fh = hat(force)
         m = r @ Fh + moment  # r_j × F + M
@@ -212,6 +206,12 @@ def load_term_bounds(lengths) -> tuple[float, float]:
     a = np.where(k < j, 2 * rho[j], np.where(k > j, rho[k], (1 + _D_BOUND) * rho[j]))
     b = np.where(k < j, 1.0, np.where(k > j, 0.0, _D_BOUND))
     return float(np.linalg.norm(a, 2)), float(np.linalg.norm(b, 2))
+
+
+def quat_product(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Hamilton products p ⊗ q of quaternion rows (n, 4), scalar first (R(p ⊗ q) = R(p) R(q))."""
+    pw, pv, qw, qv = p[:, :1], p[:, 1:], q[:, :1], q[:, 1:]
+    return np.hstack([pw * qw - np.sum(pv * qv, axis=1, keepdims=True), pw * qv + qw * pv + np.cross(pv, qv)])
 
 
 def state_operator(col: RodCollocation, s: np.ndarray) -> np.ndarray:
@@ -267,9 +267,6 @@ class RodStability:
     """
 
     def __init__(self, col: RodCollocation, z_unloaded, links: int = STABILITY_LINKS):
-        from .fit import joint_coordinates, segment_frames  # fit imports the solvers, which import this
-
-        self._frames, self._coordinates = segment_frames, joint_coordinates
         self.col, self.links, self._z_unloaded, self._finer = col, links, z_unloaded, None
         S = col.rod.length
         s = np.linspace(0.0, S, links + 1)
@@ -290,12 +287,42 @@ class RodStability:
         bound = np.linalg.norm(w[:3]) * self._force_bound + np.linalg.norm(w[3:6]) * self._moment_bound
         return bool(bound < self._k_min)
 
-    def configuration(self, z) -> np.ndarray:
-        """Joint coordinates φ (n, 3) of the chain placed on the solution ``z`` (module notes)."""
+    def configuration(self, z, frames: bool = False):
+        """Joint coordinates φ (n, 3) of the chain placed on the solution ``z`` (module notes), and
+        with ``frames`` the clamp's and the links' frames (n + 1, 3, 3).
+
+        The construction of :func:`prbcas.spatial.fit.chain_configuration` (equal to it to
+        round-off), in quaternions: the midpoint frame q turned onto the chord c by (1 + d3·c, d3 × c)
+        normalised, φ_i the rotation vector of q̄_{i−1} ⊗ q_i.
+
+        Raises
+        ------
+        ValueError
+            Where a chord points against the rod's tangent or a joint turns by π (too few links).
+        """
         full = np.vstack([self.col.x_start[None], np.asarray(z, dtype=float).reshape(-1, 7)])
-        points = self._points @ full[:, 4:7]
-        frames = quat_to_matrix(self._mids @ full[:, 0:4])
-        return self._coordinates(self._frames(points, frames))
+        chord = np.diff(self._points @ full[:, 4:7], axis=0)
+        chord /= np.linalg.norm(chord, axis=1, keepdims=True)
+        q = self._mids @ full[:, 0:4]
+        q /= np.linalg.norm(q, axis=1, keepdims=True)
+        w, x, y, zq = q.T
+        d3 = np.column_stack([2 * (x * zq + w * y), 2 * (y * zq - w * x), w * w - x * x - y * y + zq * zq])
+        cos = np.sum(d3 * chord, axis=1)
+        if np.any(cos <= -1 + 1e-12):
+            raise ValueError("a link chord points against the rod's tangent")
+        turn = np.column_stack([1 + cos, np.cross(d3, chord)])
+        links = quat_product(turn / np.linalg.norm(turn, axis=1, keepdims=True), q)
+        prev = np.vstack([self.col.x_start[None, :4], links[:-1]])
+        rel = quat_product(prev * [1.0, -1.0, -1.0, -1.0], links)
+        rel *= np.where(rel[:, :1] < 0, -1.0, 1.0)
+        sin = np.linalg.norm(rel[:, 1:], axis=1)
+        angle = 2.0 * np.arctan2(sin, rel[:, 0])
+        if np.any(angle > np.pi - 1e-9):
+            raise ValueError("a joint of the chain turns by 180°")
+        factor = np.where(sin > 1e-12, angle / np.where(sin > 1e-12, sin, 1.0), 2.0 / rel[:, 0])
+        if frames:
+            return rel[:, 1:] * factor[:, None], quat_to_matrix(np.vstack([self.col.x_start[None, :4], links]))
+        return rel[:, 1:] * factor[:, None]
 
     def finer(self) -> RodStability | None:
         """The test on a chain of twice the links (None beyond :data:`MAX_STABILITY_LINKS`)."""
@@ -315,9 +342,9 @@ class RodStability:
         if self.surely_stable(w):
             return Verdict(True)
         try:
-            phi = self.configuration(z)
+            phi, frames = self.configuration(z, frames=True)
         except ValueError as exc:
-            phi, why = None, str(exc)
+            phi, frames, why = None, None, str(exc)
         if phi is None or np.linalg.norm(phi, axis=1).max() > MAX_JOINT_ROTATION:
             finer = self.finer()
             if finer is not None:
@@ -325,7 +352,7 @@ class RodStability:
             if phi is None:
                 return Verdict(False, note=f"the {self.links}-link chain of the test cannot follow the shape ({why})")
         phi = phi.ravel()
-        A, r, Jp, Jw = self.chain.tangent(phi, w)
+        A, r, Jp, Jw = self.chain.tangent(phi, w, frames)
         verdict = self._verdict(A, w[3:6].any(), (Jp, Jw))
         for _ in range(0 if verdict.stable else newton_steps):  # onto the chain's equilibrium next to the shape
             try:
