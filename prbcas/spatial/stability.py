@@ -55,6 +55,8 @@ lateral-torsional buckling of a strip (EI1/EI2 = 1/100) 5e-4 above its limit for
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.polynomial import legendre as npleg
 
@@ -283,9 +285,8 @@ class RodStability:
         """True when the load is too small to destabilise any configuration: ‖∂(Jᵀw)/∂φ‖₂ <=
         |F|·‖a‖₂ + |M|·‖b‖₂ (:func:`load_term_bounds`) below min k makes the symmetric part of A
         positive definite, whatever the shape. Nothing is factorised then."""
-        w = np.asarray(w, dtype=float)
-        bound = np.linalg.norm(w[:3]) * self._force_bound + np.linalg.norm(w[3:6]) * self._moment_bound
-        return bool(bound < self._k_min)
+        fx, fy, fz, mx, my, mz = (float(v) for v in w)
+        return math.hypot(fx, fy, fz) * self._force_bound + math.hypot(mx, my, mz) * self._moment_bound < self._k_min
 
     def configuration(self, z, frames: bool = False):
         """Joint coordinates φ (n, 3) of the chain placed on the solution ``z`` (module notes), and
