@@ -2,28 +2,69 @@
 
 The equilibrium is a stationary point of the chain's potential V(φ) = ½(φ − φ0)ᵀK(φ − φ0) − wᵀp̂(φ)
 (Eq. 7 with the springs of Section III). A chain under a large load has many (joints turned by
-±2π, a folded chain pulled straight, saddles), so which one is returned is part of the answer.
-Two solvers propose candidates:
+±2π, a folded chain pulled straight, the two buckled shapes of a compressed member, saddles), so
+which one is returned is part of the answer: the **branch rule**.
 
-* **Newton from the guess** (default φ0), for every load;
-* **load continuation** from the no-load pose (λ·w, λ: 0 → 1, each step to a *stable* equilibrium,
-  :func:`prbcas.planar.chain.newton.continuation`), which follows the branch the member takes as the load
-  grows; run for every load where V is not convex (below).
+Candidates
+----------
+* **Newton from the start**: from the guess, or from φ0 without one, for every load
+  (:func:`prbcas.planar.chain.newton.newton`);
+* **continuation from φ0**: the load λ·w, λ: 0 → 1, each step from the last state to a *stable*
+  equilibrium (:func:`prbcas.planar.chain.newton.continuation`, step policy
+  :data:`~prbcas.planar.chain.newton.CHAIN_RAMP`). With the history rule each step *settles*
+  (:func:`~prbcas.planar.chain.newton.descend`: V decreases at every iterate), so the path is the
+  quasi-static one the member takes from the unloaded state under proportional loading: through an
+  imperfect bifurcation on the side the load favours (a compressed member with a small lateral force
+  buckles towards it), and, where the stable branch ends at a fold, on from the stable state it snaps
+  to. With ``"lowest-energy"`` each step is a Newton solve (which may cross to another branch; the
+  rule then compares energies anyway). Run for every load where V is not convex
+  (:meth:`~prbcas.planar.chain.closed_form.ChainArrays.convex`), and with the history rule also for
+  every load where Newton from a guess was not accepted. Where V is strictly convex for every
+  configuration (small loads, as in the paper's load sets) it has exactly one stationary point,
+  which every solver and every rule returns, so Newton alone is run;
+* **continuation from the guess** (history rule, where Newton from the guess was not accepted): the
+  guess φ_g is an equilibrium under the least-squares wrench w_g with K(φ_g − φ0) ≈ J(φ_g)ᵀw_g
+  (:meth:`~prbcas.planar.chain.model.PRBModel.estimate_wrench`; exact when the guess is an
+  equilibrium, as a previous state of a load history is). The state settles from φ_g under w_g
+  (:func:`~prbcas.planar.chain.newton.descend`, which must end stable); from there the settling
+  continuation follows the straight load path w_g + λ(w − w_g), λ: 0 → 1.
 
-The result is the **stable equilibrium of lowest potential energy** among the candidates; at equal
-energy (the same equilibrium) Newton's is kept. Where V is strictly convex for every configuration
-(:meth:`~prbcas.planar.chain.closed_form.ChainArrays.convex`: small loads, as in the paper's load sets) it
-has exactly one stationary point, which both solvers would return, so Newton alone is run.
+Branch rules (``branch``)
+-------------------------
+``"history"`` (the default): the branch the member is on, continued along the load history.
 
+* *No guess*: the stable branch continued from the unloaded state φ0 along λ·w: the continuation
+  from φ0 (where V is convex, Newton's one equilibrium). Where that continuation stalls before the
+  full load (no stable state is reached from the last one: e.g. a perfectly symmetric member at its
+  bifurcation), the stable equilibrium Newton reaches from φ0, if any.
+* *With a guess*: the stable equilibrium Newton reaches from the guess; if Newton fails there or
+  ends on an unstable one, the continuation from the guess; if that stalls too (or the guess holds
+  no stable state), the continuation from φ0.
+
+So a load history solved step by step, each step from the previous state (``guess=previous.phi``),
+stays on its branch for as long as that branch is stable, as a quasi-static load history does:
+hysteresis, not a jump to another branch of lower energy.
+
+``"lowest-energy"``: the stable candidate (Newton from the start, continuation from φ0) of lowest
+potential energy; at equal energy (the same equilibrium, within 1e-9·max k) Newton's is kept.
+
+Whichever rule, ``lower_energy_known`` says per load whether another candidate is a stable
+equilibrium of lower energy (by more than that tolerance), and ``lower_energy`` is the lowest such
+energy (NaN if none): a metastable branch is reported, not hidden. It is what was found, not a
+global search: False does not prove that no lower equilibrium exists.
+
+Statuses
+--------
 Success means: relative residual within ``options.residual_tol``, *and* stable (∇²V positive
 definite, by the LDLᵀ pivots of its tridiagonal form in the absolute angles). Every load carries a
-:class:`prbcas.Status`: ``SUCCESS`` (Newton's candidate, or the continuation's when no guess was
-given); ``SUCCESS_BY_CONTINUATION`` (a guess was given, but it failed or led to a higher-energy
-equilibrium than the continuation's); ``UNSTABLE`` (only unstable equilibria were found);
-``CONTINUATION_STALLED`` (the stable branch from φ0 ends before the full load and Newton found
-nothing either: e.g. a symmetric chain compressed past buckling, where a small lateral force selects
-a buckled branch); ``RESIDUAL_TOO_LARGE`` (nothing converged). Everything runs in NumPy on the O(n)
-closed forms of :mod:`prbcas.planar.chain.closed_form`, batched over loads.
+:class:`prbcas.Status`: ``SUCCESS`` (Newton's candidate, or the continuation from φ0 when no guess
+was given); ``SUCCESS_BY_CONTINUATION`` (a guess was given, and the result is a continuation's:
+Newton from the guess failed or ended unstable, or, with ``"lowest-energy"``, led to a
+higher-energy equilibrium); ``UNSTABLE`` (only unstable equilibria were found; the one of least
+residual is returned); ``CONTINUATION_STALLED`` (nothing converged, and a continuation stalled:
+e.g. a symmetric chain compressed past buckling, where a small lateral force selects a buckled
+branch); ``RESIDUAL_TOO_LARGE`` (nothing converged). Everything runs in NumPy on the O(n) closed
+forms of :mod:`prbcas.planar.chain.closed_form`, batched over loads.
 """
 
 from __future__ import annotations
@@ -36,7 +77,10 @@ from ...core.options import ChainOptions
 from ...core.status import Status
 from ..loads import LoadSet
 from .closed_form import ChainArrays
-from .newton import continuation, newton
+from .newton import continuation, descend, newton
+
+#: The branch rules (module notes); the first is the default.
+BRANCHES = ("history", "lowest-energy")
 
 
 @dataclass
@@ -60,6 +104,12 @@ class Equilibrium:
         The outcome per load (module notes).
     energy : ndarray (N,) or float
         The potential V at ``phi`` (N·mm).
+    lower_energy_known : ndarray of bool (N,) or bool
+        Another stable equilibrium of lower energy was found for this load (module notes).
+    lower_energy : ndarray (N,) or float
+        The lowest such energy (N·mm); NaN where none was found.
+    branch : str
+        The branch rule that chose ``phi`` (:data:`BRANCHES`).
     """
 
     phi: np.ndarray
@@ -69,11 +119,74 @@ class Equilibrium:
     stable: np.ndarray
     status: list = field(default_factory=list)
     energy: np.ndarray | float = 0.0
+    lower_energy_known: np.ndarray | bool = False
+    lower_energy: np.ndarray | float = np.nan
+    branch: str = BRANCHES[0]
 
     @property
     def tip_position(self) -> np.ndarray:
         """Tip position [x, y] (mm) of :attr:`tip` (the name the spatial chain's result uses)."""
         return self.tip[..., :2]
+
+
+@dataclass
+class Candidate:
+    """One solver's equilibria over a batch: states Z (N×d), relative residual (N,; inf where the
+    solver was not run or did not reach the load), accepted (converged and stable), energy V (N,;
+    NaN where it has none), and stalled (a continuation that ended before the full load)."""
+
+    Z: np.ndarray
+    residual: np.ndarray
+    ok: np.ndarray
+    energy: np.ndarray
+    stalled: np.ndarray
+
+
+@dataclass
+class Pick:
+    """What :func:`pick_branch` chose: the candidate per load (−1: none accepted), the state (the
+    chosen one, else the unaccepted candidate of least residual), and the lower-energy report."""
+
+    chosen: np.ndarray
+    Z: np.ndarray
+    lower_energy_known: np.ndarray
+    lower_energy: np.ndarray
+
+
+def check_branch(branch) -> str:
+    """``branch`` if it is one of :data:`BRANCHES`, else ValueError."""
+    if not isinstance(branch, str) or branch not in BRANCHES:
+        raise ValueError(f"branch must be one of {BRANCHES}, got {branch!r}")
+    return branch
+
+
+def pick_branch(cands: list[Candidate], order, branch: str, e_tol: float, Z_default: np.ndarray) -> Pick:
+    """The branch rule over candidates (for the planar and the spatial chain).
+
+    ``"history"``: per load the first accepted candidate in ``order`` (indices into ``cands``).
+    ``"lowest-energy"``: the accepted one of lowest energy, an earlier one in ``order`` kept unless a
+    later one is lower by more than ``e_tol``. Where none is accepted the state is the unaccepted
+    candidate of least residual (the first at a tie; ``Z_default`` if none is finite). An accepted
+    candidate of energy below the chosen one's by more than ``e_tol`` sets ``lower_energy_known``.
+    """
+    N = Z_default.shape[0]
+    chosen = np.full(N, -1)
+    best_V = np.full(N, np.inf)
+    for i in order:
+        c = cands[i]
+        take = c.ok & (c.energy < best_V - e_tol) if branch == "lowest-energy" else c.ok & (chosen < 0)
+        chosen[take], best_V[take] = i, c.energy[take]
+    Z = np.array(Z_default, dtype=float)
+    fallback = np.full(N, np.inf)
+    for c in cands:
+        worse = ~c.ok & (c.residual < fallback)
+        Z[worse], fallback[worse] = c.Z[worse], c.residual[worse]
+    lower = np.full(N, np.nan)
+    for i, c in enumerate(cands):
+        Z[chosen == i] = c.Z[chosen == i]
+        q = (chosen >= 0) & c.ok & (c.energy < best_V - e_tol)
+        lower[q] = np.fmin(lower[q], c.energy[q])
+    return Pick(chosen, Z, np.isfinite(lower), lower)
 
 
 def chain_arrays(model) -> ChainArrays:
@@ -93,63 +206,88 @@ def stable(model, Phi, W) -> np.ndarray:
     return chain_arrays(model).stable(np.cumsum(Phi, axis=1), W)
 
 
-def solve_equilibrium(model, wrench, guess=None, options: ChainOptions | None = None) -> Equilibrium:
-    """Equilibria of ``model`` (a :class:`prbcas.PRBModel`) under tip wrench(es); see the module notes."""
+def solve_equilibrium(model, wrench, guess=None, options: ChainOptions | None = None,
+                      branch: str = "history") -> Equilibrium:
+    """Equilibria of ``model`` (a :class:`prbcas.PRBModel`) under tip wrench(es) by a branch rule;
+    see the module notes."""
     options = options or ChainOptions()
+    branch = check_branch(branch)
     W, single, G = _checked_inputs(model, wrench, guess)
     N, n = W.shape[0], model.dof
     if N == 0:  # no loads: empty results
         return Equilibrium(np.zeros((0, n)), np.zeros(0, bool), np.zeros(0), np.zeros((0, 3)), np.zeros(0, bool),
-                           [], np.zeros(0))
+                           [], np.zeros(0), np.zeros(0, bool), np.zeros(0), branch)
     chain = chain_arrays(model)
     tol = options.residual_tol
-    e_tol = 1e-9 * chain.k_max
-
-    # candidates, in order of preference at equal energy: Newton's from the guess, the continuation's
-    best_T = np.repeat(np.cumsum(model.phi0)[None, :], N, axis=0)
-    best_V = np.full(N, np.inf)
-    best_from = np.full(N, -1)
-    fallback_T, fallback_res = best_T.copy(), np.full(N, np.inf)  # the best non-stable result, for failures
-
-    def offer(T, res, source, rows=None):
-        rows = np.arange(N) if rows is None else rows
-        Wr = W[rows]
-        conv = res <= tol
-        st = conv & chain.stable(T, Wr)
-        V = chain.energy(T, Wr)
-        better = st & (V < best_V[rows] - e_tol)
-        q = rows[better]
-        best_T[q], best_V[q], best_from[q] = T[better], V[better], source
-        worse = ~st & (res < fallback_res[rows]) & (best_from[rows] < 0)
-        q = rows[worse]
-        fallback_T[q], fallback_res[q] = T[worse], res[worse]
-
-    # Newton from the guess (or φ0) for every load; where V is convex for every configuration
-    # (small loads) its one stationary point is the answer of every rule, so that is all. The other
-    # loads also get the load continuation from φ0.
-    start = np.cumsum(G, axis=1) if G is not None else best_T.copy()
-    T, res, _ = newton(chain, start, W, options)
-    offer(T, res, 0)
-    rest = np.flatnonzero(~chain.convex(W))
-    stalled = np.zeros(N, dtype=bool)
-    if rest.size:
-        T, reached, _ = continuation(chain, W[rest], options)
-        res = np.where(reached, chain.relative_residual(T, W[rest]), np.inf)
-        offer(T, res, 1, rest)
-        stalled[rest[~reached]] = True
-
-    found = best_from >= 0
-    Theta = np.where(found[:, None], best_T, fallback_T)
+    cands = _candidates(model, chain, W, G, options, branch)
+    # candidate indices: 0 Newton from the start, 1 continuation from φ0, 2 continuation from the guess
+    order = (0, 1) if branch == "lowest-energy" else (1, 0) if G is None else (0, 2, 1)
+    pick = pick_branch(cands, order, branch, 1e-9 * chain.k_max, _start_rows(model, N))
+    Theta = pick.Z
     res = chain.relative_residual(Theta, W)
     st = (res <= tol) & chain.stable(Theta, W)
-    status = _statuses(found & st, res <= tol, stalled, (best_from == 1) & (G is not None))
+    found = pick.chosen >= 0
+    stalled = np.any([c.stalled for c in cands], axis=0)
+    status = _statuses(found & st, res <= tol, stalled, found & (pick.chosen > 0) & (G is not None))
     ok = np.array([s.ok for s in status], dtype=bool)
     Phi = chain.relative(Theta)
     tips = chain.tip(Theta)
     V = chain.energy(Theta, W)
+    known, lower = pick.lower_energy_known, pick.lower_energy
     if single:
-        return Equilibrium(Phi[0], bool(ok[0]), float(res[0]), tips[0], bool(st[0]), status[0], float(V[0]))
-    return Equilibrium(Phi, ok, res, tips, st, status, V)
+        return Equilibrium(Phi[0], bool(ok[0]), float(res[0]), tips[0], bool(st[0]), status[0], float(V[0]),
+                           bool(known[0]), float(lower[0]), branch)
+    return Equilibrium(Phi, ok, res, tips, st, status, V, known, lower, branch)
+
+
+def _start_rows(model, N) -> np.ndarray:
+    """The no-load pose φ0 as absolute angles, one row per load."""
+    return np.repeat(np.cumsum(model.phi0)[None, :], N, axis=0)
+
+
+def _candidates(model, chain: ChainArrays, W, G, options: ChainOptions, branch: str) -> list[Candidate]:
+    """[Newton from the start, continuation from φ0, (history with a guess) continuation from the guess]."""
+    N = W.shape[0]
+    Theta0 = _start_rows(model, N)
+    start = np.cumsum(G, axis=1) if G is not None else Theta0.copy()
+    T, res, _ = newton(chain, start, W, options)
+    first = _candidate(chain, W, np.arange(N), T, res, np.ones(N, bool), Theta0, options)
+    again = ~chain.convex(W)
+    if branch == "history" and G is not None:
+        again |= ~first.ok
+    rows = np.flatnonzero(again)
+    T, reached, _ = continuation(chain, W[rows], options, settle=branch == "history")
+    cands = [first, _candidate(chain, W, rows, T, None, reached, Theta0, options)]
+    if branch == "history" and G is not None:
+        cands.append(_from_guess(model, chain, W, G, np.flatnonzero(~first.ok), Theta0, options))
+    return cands
+
+
+def _from_guess(model, chain: ChainArrays, W, G, rows, Theta0, options: ChainOptions) -> Candidate:
+    """The continuation from the guess (module notes) for the loads ``rows``."""
+    Wg = np.asarray(model.estimate_wrench(G[rows], return_observable=True)[0]).reshape(-1, 3)
+    Tg, res_g, _ = descend(chain, np.cumsum(G[rows], axis=1), Wg, options)
+    held = (res_g <= options.residual_tol) & chain.stable(Tg, Wg)  # the guess's state, stable under w_g
+    r = rows[held]
+    T, reached, _ = continuation(chain, W[r], options, start=Tg[held], W_start=Wg[held], settle=True)
+    return _candidate(chain, W, r, T, None, reached, Theta0, options)
+
+
+def _candidate(chain: ChainArrays, W, rows, T, res, reached, Theta0, options: ChainOptions) -> Candidate:
+    """A :class:`Candidate` over all N loads from the results ``T`` (and residuals ``res``, or None to
+    compute them where ``reached``) of the loads ``rows``; the others are not candidates."""
+    N = W.shape[0]
+    Z, residual = Theta0.copy(), np.full(N, np.inf)
+    ok, energy, stalled = np.zeros(N, bool), np.full(N, np.nan), np.zeros(N, bool)
+    if rows.size:
+        Wr = W[rows]
+        if res is None:
+            res = np.where(reached, chain.relative_residual(T, Wr), np.inf)
+        Z[rows], residual[rows] = T, res
+        ok[rows] = (res <= options.residual_tol) & chain.stable(T, Wr)
+        energy[rows] = chain.energy(T, Wr)
+        stalled[rows] = ~reached
+    return Candidate(Z, residual, ok, energy, stalled)
 
 
 def _checked_inputs(model, wrench, guess):

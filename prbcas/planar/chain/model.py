@@ -181,26 +181,39 @@ class PRBModel(TipStatics):
         out = chain_arrays(self).torques(np.cumsum(P, axis=1), W)
         return out[0] if single else out
 
-    def equilibrium(self, wrench, guess=None, options: ChainOptions | None = None) -> Equilibrium:
-        """Deflected joint angles under tip wrench(es): K(φ − φ0) = J(φ)ᵀw, stable.
+    def equilibrium(self, wrench, guess=None, options: ChainOptions | None = None,
+                    branch: str = "history") -> Equilibrium:
+        """Deflected joint angles under tip wrench(es): K(φ − φ0) = J(φ)ᵀw, stable, on a branch rule.
 
-        Which equilibrium: the stable one of lowest potential energy among those reached by load
-        continuation from the no-load pose φ0 and by Newton from ``guess`` (default φ0); Newton's
-        is kept unless the continuation's has lower energy
-        (:func:`prbcas.planar.chain.equilibrium.solve_equilibrium`). ``success`` means residual within
+        Which equilibrium (:mod:`prbcas.planar.chain.equilibrium` states the rules precisely):
+
+        * ``branch="history"`` (default), no ``guess``: the stable branch continued from the unloaded
+          pose φ0 along the proportional load λ·w, λ: 0 → 1;
+        * ``branch="history"`` with ``guess``: the stable equilibrium Newton reaches from the guess;
+          if it fails or ends unstable, the branch continued from the guess (from the load that holds
+          it, :meth:`estimate_wrench`, along the straight load path to ``wrench``); then that from φ0.
+          Solving a load history step by step with ``guess=`` the previous ``phi`` so follows the
+          branch the member is on (hysteresis), as :func:`prbcas.solve_beam` with ``guess=`` does;
+        * ``branch="lowest-energy"``: the stable equilibrium of lowest potential energy among those
+          reached by Newton from ``guess`` (default φ0) and by the continuation from φ0.
+
+        ``lower_energy_known`` flags the loads where a stable equilibrium of lower energy than the
+        returned one was found (its energy in ``lower_energy``). ``success`` means residual within
         ``options.residual_tol`` *and* stable; ``status`` says how it was reached, or why not.
 
         Parameters
         ----------
         wrench : array_like (3,) or (N, 3), or LoadSet
         guess : array_like (n,) or (N, n), optional
+            Joint angles to start from (e.g. the previous state of a load history).
         options : ChainOptions, optional
+        branch : {"history", "lowest-energy"}
 
         Returns
         -------
         Equilibrium
         """
-        return solve_equilibrium(self, wrench, guess, options or ChainOptions())
+        return solve_equilibrium(self, wrench, guess, options or ChainOptions(), branch)
 
     # -- serialisation -----------------------------------------------------------------------------
     def to_dict(self) -> dict:
