@@ -30,11 +30,11 @@ eigenvalue of A has a positive real part (the quasi-static flow φ̇ = −r(φ) 
 stable; for a pure force A is the symmetric Hessian of a potential and this is positive
 definiteness, the planar model's test).
 
-Equilibrium (:meth:`SpatialPRBModel.equilibrium`): Newton (CasADi's rootfinder with the settings of
-a :class:`prbcas.core.options.ChainOptions`, :func:`spatial_chain_newton`) from the guess; a load where it
-fails or ends unstable is redone by the one load continuation of :mod:`prbcas.core.continuation` from φ0
-with the chain's policy :data:`prbcas.planar.chain.newton.CHAIN_RAMP`. Each outcome is a
-:class:`prbcas.core.status.Status` member.
+Equilibrium (:meth:`SpatialPRBModel.equilibrium`): the planar chain's branch rules
+(:mod:`prbcas.planar.chain.equilibrium`) with Newton (CasADi's rootfinder with the settings of a
+:class:`prbcas.core.options.ChainOptions`, :func:`spatial_chain_newton`) from the guess, and load
+continuation (policy :data:`prbcas.planar.chain.newton.CHAIN_RAMP`) whose steps settle along the
+quasi-static flow (:meth:`SpatialPRBModel._settle`). Each outcome is a :class:`prbcas.core.status.Status` member.
 """
 
 from __future__ import annotations
@@ -45,10 +45,9 @@ import json
 import casadi as ca
 import numpy as np
 
-from ..core.continuation import follow
 from ..core.options import ChainOptions
-from ..core.status import Status
-from ..planar.chain.newton import CHAIN_RAMP
+from ..planar.chain.equilibrium import Candidate, candidate, check_branch, outcomes, pick_branch
+from ..planar.chain.newton import CHAIN_RAMP, STEP_ITERATIONS, follow_path, settle
 from .equilibrium import SpatialEquilibrium
 from .loads import SpatialLoadSet
 from .rotations import BASE_FRAME, exp_so3, skew, vee
@@ -244,11 +243,18 @@ class SpatialPRBModel:
         A = self._map("residual_jacobian", Q, W).reshape(m, Q.shape[0], m).transpose(1, 0, 2)
         return np.linalg.eigvals(A).real.min(axis=1) > 0
 
-    def equilibrium(self, w, guess=None, options: ChainOptions | None = None) -> SpatialEquilibrium:
-        """Joint coordinates under dead tip wrench(es) w: K(φ − φ0) = J(φ)ᵀw.
+    def equilibrium(self, w, guess=None, options: ChainOptions | None = None,
+                    branch: str = "history") -> SpatialEquilibrium:
+        """Joint coordinates under dead tip wrench(es) w: K(φ − φ0) = J(φ)ᵀw, by the planar chain's branch rules.
 
-        Newton from ``guess`` (default φ0); a load where it fails or ends unstable is redone by load
-        continuation from φ0 (module notes). Each result is checked by its residual and its stability.
+        ``branch="history"`` (default; stated in :mod:`prbcas.planar.chain.equilibrium`): no ``guess``, the
+        stable branch continued from φ0 along λ·w; with ``guess``, Newton from it if it ends stable, else
+        the branch continued from the guess (from the wrench holding it, :meth:`estimate_wrench`), else
+        from φ0. Continuation steps settle along the quasi-static flow (:meth:`_settle`).
+        ``"lowest-energy"``: the stable one of least potential among Newton's and the continuation's from
+        φ0; pure forces only (a dead moment in 3D has no potential). ``lower_energy_known`` and
+        ``lower_energy`` report a stable equilibrium of lower energy found (pure forces); ``status`` is
+        SUCCESS (Newton's equilibrium), SUCCESS_BY_CONTINUATION, UNSTABLE or CONTINUATION_STALLED.
 
         Parameters
         ----------
@@ -256,50 +262,45 @@ class SpatialPRBModel:
         guess : array_like (n, 3) or (N, n, 3), optional
         options : ChainOptions, optional
             Newton settings and the accepted relative residual (default ``ChainOptions()``).
+        branch : {"history", "lowest-energy"}
         """
         options = options or ChainOptions()
         if not isinstance(options, ChainOptions):
             raise ValueError(f"options must be a prbcas.ChainOptions, got {type(options).__name__}")
+        branch = check_branch(branch)
         W, single = self._wrenches(w)
-        N = W.shape[0]
-        if guess is None:
-            G = np.repeat(self.phi0.ravel()[None], N, axis=0)
-        else:
-            G = np.asarray(guess, dtype=float)
-            if G.size != N * self.n_coordinates:
+        N, m, phi0 = W.shape[0], self.n_coordinates, self.phi0.ravel()
+        force = ~np.any(W[:, 3:] != 0, axis=1)
+        if branch == "lowest-energy" and not force.all():
+            raise ValueError("branch='lowest-energy' needs pure tip forces: a dead moment in 3D has no potential")
+        G = None if guess is None else np.asarray(guess, dtype=float)
+        if G is not None:
+            if G.size != N * m:
                 raise ValueError(f"guess must hold {N} configuration(s) of shape ({self.dof}, 3), got shape {G.shape}")
-            G = G.reshape(N, self.n_coordinates)
-            G = np.where(np.isfinite(G), G, self.phi0.ravel()[None])
-        tol = options.residual_tol
-        key = ("newton", options, N)
-        newton = self._maps.get(key)
-        if newton is None:
-            if len(self._maps) > 32:
-                self._maps.pop(next(iter(self._maps)))
-            newton = self._maps[key] = spatial_chain_newton(self.dof, options).map(N)
-        Q = np.asarray(newton(G.T, W.T, np.repeat(self._par[:, None], N, axis=1))).T
-        res = self._residuals(Q, W)
-        ok = np.isfinite(res) & (res <= tol)
+            G = np.where(np.isfinite(G.reshape(N, m)), G.reshape(N, m), phi0[None])
+        start = np.repeat(phi0[None], N, axis=0) if G is None else G
+        cands = [self._candidate(np.arange(N), self._newton(start, W, options), W, options)]
+        again = np.ones(N, bool) if G is None or branch == "lowest-energy" else ~cands[0].ok | force
+        cands.append(self._continued(np.flatnonzero(again), W, None, None, options))
+        if branch == "history" and G is not None:
+            bad = np.flatnonzero(~cands[0].ok)  # the guess's state, settled under the wrench holding it:
+            Wg = self.estimate_wrench(G[bad].reshape(-1, self.dof, 3)).reshape(-1, 6) if bad.size else W[bad]
+            Qg = self._settle(G[bad], Wg, options, options.max_iter) if bad.size else G[bad]
+            held = self._accepted(Qg, Wg, options)
+            cands.append(self._continued(bad[held], W, Qg[held], Wg[held], options))
+        order = (0, 1) if branch == "lowest-energy" else (1, 0) if G is None else (0, 2, 1)
+        pick = pick_branch(cands, order, branch, 1e-9 * float(self.stiffness.max()), start)
+        Q, res = pick.Z, self._residuals(pick.Z, W)
+        ok = np.isfinite(res) & (res <= options.residual_tol)
         stable = ok & self._stable(np.where(np.isfinite(Q), Q, 0.0), W)
-        status = [Status.SUCCESS] * N
-        messages = ["newton"] * N
-        for i in np.flatnonzero(~(ok & stable)):
-            why = f"newton: relative residual {res[i]:.3g}" if not ok[i] else "newton: unstable equilibrium"
-            qi, steps = self._continuation(W[i], options)
-            if qi is not None:
-                Q[i], ok[i], stable[i] = qi, True, self._stable(qi[None], W[i][None])[0]
-                res[i] = self._residuals(qi[None], W[i][None])[0]
-                status[i] = Status.SUCCESS_BY_CONTINUATION if stable[i] else Status.UNSTABLE
-                messages[i] = f"continuation in {steps} steps ({why})"
-            elif ok[i]:
-                status[i], messages[i] = Status.UNSTABLE, f"{why}; continuation stalled after {steps} steps"
-            else:
-                status[i], messages[i] = Status.CONTINUATION_STALLED, f"{why}; continuation stalled after {steps} steps"
-            if status[i] is Status.UNSTABLE:
-                messages[i] += "; the tangent stiffness has an eigenvalue with a non-positive real part"
+        status, messages = outcomes(pick.chosen, cands, ok, G is not None, continuation_is_success=False)
         p, R = self.tip(Q.reshape(N, self.dof, 3)) if N > 1 else tuple(a[None] for a in self.tip(Q[0]))
-        energy = self._energy(Q, W, p)
-        return SpatialEquilibrium(Q.reshape(N, self.dof, 3), p, R, ok, stable, res, status, messages, single, energy)
+        out = SpatialEquilibrium(Q.reshape(N, self.dof, 3), p, R, ok, stable, res, status, messages, single,
+                                 self._energy(Q, W, p))
+        out.lower_energy_known = bool(pick.lower_energy_known[0]) if single else pick.lower_energy_known
+        out.lower_energy = float(pick.lower_energy[0]) if single else pick.lower_energy
+        out.branch = branch
+        return out
 
     def _energy(self, Q, W, P) -> np.ndarray:
         """½ Σ k (φ − φ0)² − F·p̂ per load (N·mm); NaN where the load has a moment (no potential)."""
@@ -307,17 +308,56 @@ class SpatialPRBModel:
         V = 0.5 * np.sum(self.stiffness.ravel()[None] * dq * dq, axis=1) - np.sum(W[:, :3] * P, axis=1)
         return np.where(np.any(W[:, 3:] != 0, axis=1), np.nan, V)
 
-    def _continuation(self, w, options: ChainOptions):
-        """(φ, steps) reached by ramping λ·w from φ0 (:func:`prbcas.core.continuation.follow`); φ None if stalled."""
-        newton = spatial_chain_newton(self.dof, options)
+    def _newton(self, G, W, options: ChainOptions) -> np.ndarray:
+        """CasADi's Newton rootfinder (:func:`spatial_chain_newton`) from each row of G under each row of W."""
+        key = ("newton", options, G.shape[0])
+        newton = self._maps.get(key)
+        if newton is None:
+            if len(self._maps) > 32:
+                self._maps.pop(next(iter(self._maps)))
+            newton = self._maps[key] = spatial_chain_newton(self.dof, options).map(G.shape[0])
+        return np.asarray(newton(G.T, W.T, np.repeat(self._par[:, None], G.shape[0], axis=1))).T
 
-        def step(guess, q, w_lam):
-            cand = np.asarray(newton(guess, w_lam, self._par)).ravel()
-            ok = np.isfinite(cand).all() and self._residuals(cand[None], w_lam[None])[0] <= options.residual_tol
-            return cand, bool(ok), 1
+    def _accepted(self, Q, W, options: ChainOptions) -> np.ndarray:
+        """Per row: finite, relative residual within ``options.residual_tol``, and stable."""
+        good = np.isfinite(Q).all(axis=1)
+        if not good.any():
+            return good
+        ok = good & (self._residuals(np.where(good[:, None], Q, 0.0), W) <= options.residual_tol)
+        return ok & self._stable(np.where(good[:, None], Q, 0.0), W)
 
-        path = follow(step, np.asarray(w, dtype=float), self.phi0.ravel(), CHAIN_RAMP)
-        return (path.z if path.reached else None), path.steps
+    def _candidate(self, rows, Q, W, options: ChainOptions, reached=None) -> Candidate:
+        """The results Q of the loads ``rows`` (``reached``: of a continuation) as a branch-rule candidate."""
+        def measure(Qr, r):
+            Qf = np.where(np.isfinite(Qr), Qr, 0.0)
+            return (self._residuals(Qf, W[r]), self._accepted(Qr, W[r], options),
+                    self._energy(Qf, W[r], self._map("fk", Qf, None).T[:, :3]))
+
+        return candidate(np.repeat(self.phi0.ravel()[None], W.shape[0], axis=0), rows, Q, reached, measure)
+
+    def _continued(self, rows, W, Q0, W0, options: ChainOptions) -> Candidate:
+        """Continuation of the loads ``rows`` from Q0 under W0 (default φ0, no load) to W on the straight load
+        path (:func:`prbcas.planar.chain.newton.follow_path`, ``CHAIN_RAMP``), each step settling (:meth:`_settle`)."""
+        if rows.size == 0:
+            return self._candidate(rows, None, W, options)
+
+        def solve(guess, Q, Wt):
+            Qn = self._settle(guess, Wt, options, STEP_ITERATIONS)
+            return Qn, self._accepted(Qn, Wt, options)
+
+        Q, reached, _ = follow_path(solve, W[rows], self.phi0.ravel() if Q0 is None else Q0, W0, CHAIN_RAMP)
+        return self._candidate(rows, Q, W, options, reached)
+
+    def _settle(self, Q, W, options: ChainOptions, iterations: int) -> np.ndarray:
+        """Each row of Q settles under W (:func:`prbcas.planar.chain.newton.settle`: V decreases at every
+        iterate where the load is a pure force, the residual elsewhere)."""
+        def jacobian(Qr, Wr):
+            m = self.n_coordinates
+            return self._map("residual_jacobian", Qr, Wr).reshape(m, Qr.shape[0], m).transpose(1, 0, 2)
+
+        return settle(lambda Qr, Wr: self._map("residual", Qr, Wr).T, jacobian,
+                      lambda Qr, Wr: self._energy(Qr, Wr, self._map("fk", Qr).T[:, :3]), Q, W,
+                      float(self.stiffness.max()), options, iterations)
 
     def estimate_wrench(self, q, delta_q=None) -> np.ndarray:
         """ŵ = (Jᵀ)⁺ K Δφ: the tip wrench that holds the chain at q (least squares; (6,) or (N, 6))."""
@@ -357,3 +397,4 @@ class SpatialPRBModel:
 
     def __repr__(self) -> str:
         return f"SpatialPRBModel(n={self.dof}, length={self.lengths.sum():g} mm)"
+

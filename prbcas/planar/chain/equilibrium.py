@@ -153,6 +153,24 @@ class Pick:
     lower_energy: np.ndarray
 
 
+def candidate(Z_default: np.ndarray, rows: np.ndarray, Z, reached, measure) -> Candidate:
+    """A :class:`Candidate` over all loads from a solver's results ``Z`` for the loads ``rows``
+    (``reached``: whether a continuation got there, None for all); the other loads are not candidates
+    (state ``Z_default``, residual inf), nor is a non-finite result.
+    ``measure(Z_rows, rows) -> (residual, accepted, energy)``."""
+    N = Z_default.shape[0]
+    out = Candidate(np.array(Z_default, dtype=float), np.full(N, np.inf), np.zeros(N, bool), np.full(N, np.nan),
+                    np.zeros(N, bool))
+    if rows.size:
+        reached = np.ones(rows.size, bool) if reached is None else reached
+        res, ok, V = measure(Z, rows)
+        finite = np.isfinite(Z).all(axis=1) & np.isfinite(res)
+        out.Z[rows[finite]] = Z[finite]
+        out.residual[rows], out.ok[rows] = np.where(reached & finite, res, np.inf), reached & finite & ok
+        out.energy[rows], out.stalled[rows] = V, ~reached
+    return out
+
+
 def check_branch(branch) -> str:
     """``branch`` if it is one of :data:`BRANCHES`, else ValueError."""
     if not isinstance(branch, str) or branch not in BRANCHES:
@@ -226,9 +244,7 @@ def solve_equilibrium(model, wrench, guess=None, options: ChainOptions | None = 
     Theta = pick.Z
     res = chain.relative_residual(Theta, W)
     st = (res <= tol) & chain.stable(Theta, W)
-    found = pick.chosen >= 0
-    stalled = np.any([c.stalled for c in cands], axis=0)
-    status = _statuses(found & st, res <= tol, stalled, found & (pick.chosen > 0) & (G is not None))
+    status, _ = outcomes(pick.chosen, cands, res <= tol, G is not None)
     ok = np.array([s.ok for s in status], dtype=bool)
     Phi = chain.relative(Theta)
     tips = chain.tip(Theta)
@@ -250,14 +266,14 @@ def _candidates(model, chain: ChainArrays, W, G, options: ChainOptions, branch: 
     N = W.shape[0]
     Theta0 = _start_rows(model, N)
     start = np.cumsum(G, axis=1) if G is not None else Theta0.copy()
-    T, res, _ = newton(chain, start, W, options)
-    first = _candidate(chain, W, np.arange(N), T, res, np.ones(N, bool), Theta0, options)
+    T, _, _ = newton(chain, start, W, options)
+    first = _candidate(chain, W, np.arange(N), T, None, Theta0, options)
     again = ~chain.convex(W)
     if branch == "history" and G is not None:
         again |= ~first.ok
     rows = np.flatnonzero(again)
     T, reached, _ = continuation(chain, W[rows], options, settle=branch == "history")
-    cands = [first, _candidate(chain, W, rows, T, None, reached, Theta0, options)]
+    cands = [first, _candidate(chain, W, rows, T, reached, Theta0, options)]
     if branch == "history" and G is not None:
         cands.append(_from_guess(model, chain, W, G, np.flatnonzero(~first.ok), Theta0, options))
     return cands
@@ -270,24 +286,16 @@ def _from_guess(model, chain: ChainArrays, W, G, rows, Theta0, options: ChainOpt
     held = (res_g <= options.residual_tol) & chain.stable(Tg, Wg)  # the guess's state, stable under w_g
     r = rows[held]
     T, reached, _ = continuation(chain, W[r], options, start=Tg[held], W_start=Wg[held], settle=True)
-    return _candidate(chain, W, r, T, None, reached, Theta0, options)
+    return _candidate(chain, W, r, T, reached, Theta0, options)
 
 
-def _candidate(chain: ChainArrays, W, rows, T, res, reached, Theta0, options: ChainOptions) -> Candidate:
-    """A :class:`Candidate` over all N loads from the results ``T`` (and residuals ``res``, or None to
-    compute them where ``reached``) of the loads ``rows``; the others are not candidates."""
-    N = W.shape[0]
-    Z, residual = Theta0.copy(), np.full(N, np.inf)
-    ok, energy, stalled = np.zeros(N, bool), np.full(N, np.nan), np.zeros(N, bool)
-    if rows.size:
-        Wr = W[rows]
-        if res is None:
-            res = np.where(reached, chain.relative_residual(T, Wr), np.inf)
-        Z[rows], residual[rows] = T, res
-        ok[rows] = (res <= options.residual_tol) & chain.stable(T, Wr)
-        energy[rows] = chain.energy(T, Wr)
-        stalled[rows] = ~reached
-    return Candidate(Z, residual, ok, energy, stalled)
+def _candidate(chain: ChainArrays, W, rows, T, reached, Theta0, options: ChainOptions) -> Candidate:
+    """:func:`candidate` of the planar chain: residual, accepted (converged and stable), energy."""
+    def measure(Tr, r):
+        res = chain.relative_residual(Tr, W[r])
+        return res, (res <= options.residual_tol) & chain.stable(Tr, W[r]), chain.energy(Tr, W[r])
+
+    return candidate(Theta0, rows, T, reached, measure)
 
 
 def _checked_inputs(model, wrench, guess):
@@ -307,17 +315,33 @@ def _checked_inputs(model, wrench, guess):
     return W, single, np.where(np.isfinite(G), G, model.phi0[None, :])
 
 
-def _statuses(success, converged, stalled, by_continuation) -> list[Status]:
-    """Per load: success (by the continuation where it beat Newton from a given guess), unstable
-    (converged but not stable), the continuation stalled, or the residual too large."""
-    status = []
-    for q in range(success.size):
-        if success[q]:
-            status.append(Status.SUCCESS_BY_CONTINUATION if by_continuation[q] else Status.SUCCESS)
-        elif converged[q]:
+def outcomes(chosen, cands: list[Candidate], converged, guess_given: bool,
+             continuation_is_success: bool = True) -> tuple[list[Status], list[str]]:
+    """(Status, message) per load from :func:`pick_branch`'s choice among [Newton from the start, the
+    continuation from φ0, the continuation from the guess] (for the planar and the spatial chain).
+
+    ``SUCCESS``: Newton's equilibrium, or without a guess the continuation's from φ0 (where it is
+    Newton's too, the message is ``"newton"``; with ``continuation_is_success`` False, where it is not,
+    ``SUCCESS_BY_CONTINUATION``: the spatial chain's convention). ``SUCCESS_BY_CONTINUATION``: a
+    continuation's result although a guess was given. None chosen: ``UNSTABLE`` (``converged``: the
+    returned state passed the residual check but is not stable), ``CONTINUATION_STALLED`` (a
+    continuation stalled) or ``RESIDUAL_TOO_LARGE``.
+    """
+    newton, cont = cands[0], cands[1]
+    same = newton.ok & (np.abs(cont.Z - newton.Z).max(axis=1) <= 1e-8 * (1 + np.abs(newton.Z).max(axis=1)))
+    stalled = np.any([c.stalled for c in cands], axis=0)
+    status, messages = [], []
+    for i, c in enumerate(chosen):
+        if c == 0 or (c == 1 and not guess_given and (same[i] or continuation_is_success)):
+            status.append(Status.SUCCESS)
+            messages.append("newton" if c == 0 or same[i] else "continuation from phi0")
+        elif c > 0:
+            status.append(Status.SUCCESS_BY_CONTINUATION)
+            messages.append(f"continuation from {'phi0' if c == 1 else 'the guess'}")
+        elif converged[i]:
             status.append(Status.UNSTABLE)
-        elif stalled[q]:
-            status.append(Status.CONTINUATION_STALLED)
+            messages.append("only an unstable equilibrium was found (the tangent stiffness is not positive definite)")
         else:
-            status.append(Status.RESIDUAL_TOO_LARGE)
-    return status
+            status.append(Status.CONTINUATION_STALLED if stalled[i] else Status.RESIDUAL_TOO_LARGE)
+            messages.append("no equilibrium found" + ("; the continuation stalled" if stalled[i] else ""))
+    return status, messages

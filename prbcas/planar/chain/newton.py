@@ -195,6 +195,55 @@ def _positive_pivots(piv: np.ndarray, k_max: float) -> np.ndarray:
         return np.isfinite(piv).all(axis=1) & (piv.min(axis=1) > 1e-12 * k_max)
 
 
+def settle(residual, jacobian, energy, Z0: np.ndarray, W: np.ndarray, k_max: float, options: ChainOptions,
+           iterations: int) -> np.ndarray:
+    """:func:`descend` for a chain with dense Jacobians (the spatial one): each row of Z0 settles under W.
+
+    ``residual(Z, W)`` (N×d) is r = K(z − z0) − Jᵀw, ``jacobian(Z, W)`` (N×d×d) A = ∂r/∂z, and
+    ``energy(Z, W)`` (N,) the potential V (NaN where the load has none: a dead moment in 3D). Each
+    iterate solves (A + μI)δ = r with μ = 0 where every eigenvalue of A has a positive real part and
+    μ = 1.25·(−min Re λ) + 1e-6·k_max otherwise, clips δ to ``MAX_STEP`` and halves it until V drops
+    by the Armijo fraction 1e-4 (or, unshifted, V does not rise beyond round-off and ‖r‖∞ drops as
+    in :func:`newton`); where V is NaN, until ‖r‖∞ drops by (1 − α/2). A row stops when ‖r‖∞ <=
+    ``options.abstol``·k_max or no step is accepted.
+    """
+    Z = np.array(Z0, dtype=float)
+    d = Z.shape[1]
+    r = residual(Z, W)
+    rn, V = np.abs(r).max(axis=1), energy(Z, W)
+    active = np.isfinite(rn) & (rn > options.abstol * k_max)
+    for _ in range(iterations):
+        idx = np.flatnonzero(active)
+        if idx.size == 0:
+            break
+        A = jacobian(Z[idx], W[idx])
+        low = np.linalg.eigvals(A).real.min(axis=1)
+        mu = np.where(low > 1e-12 * k_max, 0.0, 1e-6 * k_max - 1.25 * low)
+        step = np.linalg.solve(A + mu[:, None, None] * np.eye(d), r[idx][..., None])[..., 0]
+        step *= np.minimum(1.0, MAX_STEP / np.maximum(np.abs(step).max(axis=1), 1e-300))[:, None]
+        slope = np.einsum("ij,ij->i", r[idx], step)
+        alpha, todo = np.ones(idx.size), np.isfinite(step).all(axis=1)
+        accepted = np.zeros(idx.size, dtype=bool)
+        for _h in range(HALVINGS):
+            t = np.flatnonzero(todo)
+            if t.size == 0:
+                break
+            trial = Z[idx[t]] - alpha[t, None] * step[t]
+            rt, Vt = residual(trial, W[idx[t]]), energy(trial, W[idx[t]])
+            rnt, V0 = np.abs(rt).max(axis=1), V[idx[t]]
+            with np.errstate(invalid="ignore"):
+                drop = rnt <= (1.0 - 0.5 * alpha[t]) * rn[idx[t]]
+                good = np.where(np.isnan(V0), drop, (Vt <= V0 - 1e-4 * alpha[t] * slope[t])
+                                | ((mu[t] == 0) & (Vt <= V0 + 1e-12 * (np.abs(V0) + k_max)) & drop))
+            q = idx[t[good]]
+            Z[q], r[q], rn[q], V[q] = trial[good], rt[good], rnt[good], Vt[good]
+            accepted[t[good]], todo[t[good]] = True, False
+            alpha[t[~good]] *= 0.5
+        active[idx[~accepted]] = False
+        active &= rn > options.abstol * k_max
+    return Z
+
+
 def continuation(chain: ChainArrays, W: np.ndarray, options: ChainOptions, ramp: Ramp = CHAIN_RAMP,
                  start: np.ndarray | None = None, W_start: np.ndarray | None = None, settle: bool = False):
     """Load continuation from ``start`` along w_start + λ(w − w_start), λ: 0 → 1, for every load of W at once.
