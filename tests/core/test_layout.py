@@ -33,12 +33,15 @@ def modules() -> dict:
     return {module_name(p): p for p in sorted(PACKAGE.rglob("*.py"))}
 
 
-def imports_of(name: str, path: Path) -> list[tuple[str, list[str]]]:
-    """(imported module, names) of every import statement in the module, absolute."""
+def imports_of(name: str, path: Path, top_level: bool = False) -> list[tuple[str, list[str]]]:
+    """(imported module, names) of the import statements in the module, absolute: every one, or with
+    ``top_level`` those run when the module is imported (not those inside functions, which load
+    their module only when called)."""
     tree = ast.parse(path.read_text(encoding="utf-8"))
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
     out = []
-    for node in ast.walk(tree):
+    nodes = tree.body if top_level else ast.walk(tree)
+    for node in nodes:
         if isinstance(node, ast.Import):
             out += [(alias.name, []) for alias in node.names]
         elif isinstance(node, ast.ImportFrom):
@@ -59,12 +62,12 @@ def resolve(target: str, names: list[str], known: dict) -> list[str]:
     return hits
 
 
-def graph() -> dict:
+def graph(top_level: bool = False) -> dict:
     known = modules()
     edges = {}
     for name, path in known.items():
         deps = set()
-        for target, names in imports_of(name, path):
+        for target, names in imports_of(name, path, top_level):
             if target.startswith("prbcas"):
                 deps.update(resolve(target, names, known))
         deps.discard(name)
@@ -73,7 +76,8 @@ def graph() -> dict:
 
 
 def test_no_import_cycles():
-    edges = graph()
+    """No cycle among the imports run at import time (a function may import its module lazily)."""
+    edges = graph(top_level=True)
     # a package's __init__ importing its own submodules is not a cycle of the layout
     edges = {m: {d for d in ds if not m.startswith(d + ".") and not d.startswith(m + ".")} for m, ds in edges.items()}
     index, low, stack, on_stack, cycles = {}, {}, [], set(), []
