@@ -33,6 +33,12 @@ class SpatialEquilibrium:
         or CONTINUATION_STALLED (no equilibrium found).
     messages : list of str
         Per-load detail. For one wrench, ``status`` is one member and the detail is ``message``.
+    branch : str
+        The branch rule that chose the equilibrium (``"history"`` or ``"lowest-energy"``; set by
+        :meth:`prbcas.spatial.SpatialPRBModel.equilibrium`).
+    lower_energy_known, lower_energy : ndarray
+        Whether a stable equilibrium of lower energy was found among the candidates, and its energy
+        (NaN where none): the answer follows the history, not a global minimum.
     """
 
     def __init__(self, phi, tip_position, tip_rotation, success, stable, residual, status, messages, single,

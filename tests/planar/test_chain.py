@@ -100,11 +100,11 @@ def test_large_load_gives_the_branch_reached_from_no_load(fy):
         assert np.allclose(eq.tip[:2], [0.029, 27.0], atol=1e-3)
 
 
-def test_a_guess_on_a_higher_energy_branch_is_not_kept():
+def test_a_guess_on_a_higher_energy_branch_is_not_kept_by_the_lowest_energy_rule():
     model = prbcas.PRBModel(**ISSUE_MODEL)
     w = np.array([0.0, 300.0, 0.0])
     wound = np.array([7.77, -6.18, -0.02])  # the wound-round equilibrium of the issue, as a guess
-    eq = model.equilibrium(w, guess=wound)
+    eq = model.equilibrium(w, guess=wound, branch="lowest-energy")
     assert eq.success and eq.status is Status.SUCCESS_BY_CONTINUATION
     assert np.abs(eq.phi - _fine_continuation(model, w)).max() <= 1e-8
 
