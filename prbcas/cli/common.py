@@ -14,10 +14,10 @@ import math
 import re
 import sys
 import tomllib
-from pathlib import Path
 
-from ..core.limits import MAX_DOF
-from ..io.files import commit_files
+from ..core.limits import MAX_DOF, MAX_MODEL_FILE_BYTES
+from ..io.config_reader import MAX_CONFIG_BYTES
+from ..io.files import commit_files, read_regular_file
 from ..spatial.config import is_spatial
 
 #: Success; a solver failed (after writing what could be written); a usage or input error found
@@ -157,17 +157,16 @@ def is_spatial_config(path) -> bool:
 
     A file that cannot be read or parsed is not spatial here: the planar loader then reports it.
     """
-    try:
-        with open(path, "rb") as fh:
-            return is_spatial(tomllib.load(fh))
-    except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError, RecursionError, MemoryError):
+    try:  # read once, as a regular size-capped file: a FIFO or /dev/zero never hangs or floods here
+        return is_spatial(tomllib.loads(read_regular_file(path, MAX_CONFIG_BYTES, "config file").decode("utf-8-sig")))
+    except (OSError, ValueError, tomllib.TOMLDecodeError, UnicodeDecodeError, RecursionError, MemoryError):
         return False  # the planar loader reads the file again and reports what is wrong, in one line
 
 
 def is_spatial_model(path) -> bool:
     """True when the JSON model file at ``path`` has ``"kind": "spatial-prb"`` (else the planar reader runs)."""
     try:
-        data = json.loads(Path(path).read_text(encoding="utf-8"))
+        data = json.loads(read_regular_file(path, MAX_MODEL_FILE_BYTES, "model file"))
     except (OSError, ValueError, UnicodeDecodeError, RecursionError, MemoryError):
         return False
     return isinstance(data, dict) and data.get("kind") == "spatial-prb"
