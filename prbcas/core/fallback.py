@@ -22,6 +22,13 @@ import numpy as np
 from .continuation import Ramp, follow
 from .status import Status
 
+
+class UnloadedShapeError(ValueError):
+    """The unloaded shape (w = 0) could not be solved on this mesh: the member turns too much for its
+    intervals (the kinds' messages say what to change). A ValueError, since it follows from the
+    input (member and mesh), so the command line reports it in one line (exit 2)."""
+
+
 #: The two continuum solvers every kind has.
 SOLVER_CHOICES = ("newton", "ipopt")
 

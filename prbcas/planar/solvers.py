@@ -22,7 +22,15 @@ import casadi as ca
 import numpy as np
 
 from ..core.checks import check_wrench as _check_wrench
-from ..core.fallback import SOLVER_CHOICES, Attempt, ContinuationPolicy, Outcome, check_solver, solve_load
+from ..core.fallback import (
+    SOLVER_CHOICES,
+    Attempt,
+    ContinuationPolicy,
+    Outcome,
+    UnloadedShapeError,
+    check_solver,
+    solve_load,
+)
 from ..core.options import ContinuumOptions
 from ..core.status import Status
 from .collocation import Collocation
@@ -141,7 +149,8 @@ def unloaded_outcome(sv: Solvers) -> Outcome:
         z0 = sv.col.z_unloaded
         out = solve_load(sv, np.zeros(3), z0, z0, "newton")
         if not out.success:
-            raise RuntimeError(f"the unloaded shape could not be solved: {out.status.value} ({out.message})")
+            raise UnloadedShapeError(f"the unloaded shape could not be solved: {out.status.value} ({out.message}); "
+                                     "refine the mesh (more intervals) or check the member's curvature (1/mm)")
         return out
 
     return sv.col.cached(("unloaded", sv.options), build)

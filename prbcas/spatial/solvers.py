@@ -29,7 +29,16 @@ import numpy as np
 
 from ..core.checks import check_wrench as _check_wrench
 from ..core.continuation import Ramp
-from ..core.fallback import SOLVER_CHOICES, Attempt, ContinuationPolicy, Outcome, check_solver, continuation, solve_load
+from ..core.fallback import (
+    SOLVER_CHOICES,
+    Attempt,
+    ContinuationPolicy,
+    Outcome,
+    UnloadedShapeError,
+    check_solver,
+    continuation,
+    solve_load,
+)
 from ..core.options import RodOptions
 from ..core.status import Status
 from .collocation import RodCollocation
@@ -186,7 +195,8 @@ def unloaded_outcome(sv: RodSolvers) -> Outcome:
         z_straight = sv.col.straight_guess()
         out = solve_load(sv, np.zeros(6), z_straight, z_straight, "newton")
         if not out.success:
-            raise RuntimeError(f"the unloaded rod could not be solved: {out.status.value} ({out.message})")
+            raise UnloadedShapeError(f"the unloaded rod could not be solved: {out.status.value} ({out.message}); "
+                                     "refine the mesh (more intervals) or check the member's curvature (1/mm)")
         return out
 
     return sv.col.cached(("unloaded", sv.options), build)
