@@ -10,6 +10,7 @@ The pipeline (see README.md), one subpackage or module per stage:
     PRB chain       prbcas.planar.chain                symbolic chain (Eq. 5-7), equilibrium, PRBModel
     fit             prbcas.planar.fit                  Algorithm 2 (Eq. 10-14), Algorithm 1 (Eq. 8), classic
     metrics         prbcas.planar.metrics              Eq. (16)
+    dynamics        prbcas.planar.modes, .chain.inertia  continuum and chain vibration modes, link inertia
     input / output  prbcas.io                   TOML configs, export (.casadi, C, JSON, MJCF, URDF)
     command line    prbcas.cli
 
@@ -36,6 +37,7 @@ from .planar.fit import CoupledOptions, FitError, FitWarning, chen_3r, fit_prb, 
 from .planar.loads import LoadSet
 from .planar.mesh_choice import coarsest_mesh
 from .planar.metrics import evaluate
+from .planar.modes import modes
 from .planar.solve import solve_beam, solve_beams
 
 _moved.install()  # old module paths (prbcas.chain, prbcas.elastica, ...) keep working, with a warning
@@ -50,7 +52,7 @@ __all__ = [
     "Status", "ContinuumOptions", "NewtonOptions", "IpoptOptions", "ChainOptions", "FitError", "FitWarning",
     "estimate_wrench_from_shape", "estimate_wrench_from_tip", "observability", "spatial",
     "SingularConfigurationError", "UnobservableWrenchWarning", "coarsest_mesh", "CoupledOptions", "RodOptions",
-    "RodNewtonOptions",
+    "RodNewtonOptions", "modes",
 ]
 
 

@@ -16,6 +16,7 @@ import numpy as np
 
 from ...core.options import ChainOptions
 from .equilibrium import Equilibrium, chain_arrays, solve_equilibrium
+from .inertia import INERTIA_UNITS, chain_modes, inertia_from_data, with_inertia
 from .model_data import DICT_KEYS, PROVENANCE_KEYS, UNITS, check_model_data, check_stiffness_range, finite_real
 from .symbolic import chain_functions
 from .tip_statics import TipStatics
@@ -215,7 +216,7 @@ class PRBModel(TipStatics):
             "units": {"lengths": "mm", "stiffness": "N*mm/rad", "phi0": "rad", "tip_offset": "rad",
                       "base_length": "mm"},
             "info": self.info,
-        }
+        } | self._inertia_dict()
 
     #: Keys of :meth:`to_dict`, keys a model file may carry beside them, and the units of a model.
     DICT_KEYS, PROVENANCE_KEYS, UNITS = DICT_KEYS, PROVENANCE_KEYS, UNITS
@@ -246,6 +247,9 @@ class PRBModel(TipStatics):
             dof = data["dof"]
             if isinstance(dof, bool) or not isinstance(dof, numbers.Integral) or dof != model.dof:
                 raise ValueError(f"dof must be the integer {model.dof} (the number of lengths given), got {dof!r}")
+        inertia = inertia_from_data(data, model.dof)
+        if inertia is not None:
+            model.inertia = inertia
         return model
 
     def to_json(self) -> str:
@@ -255,3 +259,36 @@ class PRBModel(TipStatics):
     def __repr__(self) -> str:
         return (f"PRBModel(dof={self.dof}, lengths={np.round(self.lengths, 6).tolist()}, "
                 f"stiffness={np.round(self.stiffness, 6).tolist()} N·mm/rad)")
+
+    # -- dynamics (prbcas.planar.chain.inertia) ------------------------------------------------------
+    #: Link inertia (:class:`~prbcas.planar.chain.inertia.LinkInertia`): None for a static (massless) model.
+    inertia = None
+
+    def with_inertia(self, beam, linear_density, *, n_modes: int | None = None) -> PRBModel:
+        """This model carrying link masses, centres and inertias; the statics are unchanged.
+
+        ``n_modes=None``: lumped (each link carries its arc of the member); ``n_modes=q``: the lumping of
+        an effective density fitted so that the chain's first q frequencies equal the continuum's
+        (:func:`prbcas.modes`). See :mod:`prbcas.planar.chain.inertia`.
+
+        Parameters
+        ----------
+        beam : Beam
+            The member the model describes.
+        linear_density : float, callable or str
+            Its mass per length μ(s) (kg/m).
+        n_modes : int, optional
+            Fit the first ``n_modes`` frequencies (at most the DoF).
+        """
+        return with_inertia(self, beam, linear_density, n_modes)
+
+    def modes(self, n: int = 3, *, wrench=None, return_shapes: bool = False):
+        """The chain's first ``n`` natural frequencies (Hz) about φ0, or about its equilibrium under ``wrench``
+        (:func:`prbcas.planar.chain.inertia.chain_modes`); needs :meth:`with_inertia`."""
+        return chain_modes(self, n, wrench, return_shapes)
+
+    def _inertia_dict(self) -> dict:
+        """The inertia entries of :meth:`to_dict` (none for a model without inertia), with their units."""
+        if self.inertia is None:
+            return {}
+        return self.inertia.to_dict() | {"units": {**UNITS, **INERTIA_UNITS}}

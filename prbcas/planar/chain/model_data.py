@@ -16,6 +16,9 @@ from ...core.limits import MAX_DOF, MAX_STIFFNESS_RATIO, STIFFNESS_RANGE
 
 #: Keys of :meth:`prbcas.PRBModel.to_dict`.
 DICT_KEYS = ("dof", "lengths", "stiffness", "phi0", "tip_offset", "base_length", "units", "info")
+#: Keys of a model with inertia (:meth:`prbcas.PRBModel.with_inertia`), and their units.
+INERTIA_KEYS = ("masses", "centres", "inertias")
+INERTIA_UNITS = {"masses": "kg", "centres": "mm", "inertias": "kg*mm^2"}
 #: Keys a model file carries beside the model (written by ``prbcas fit``; see
 #: :func:`prbcas.write_model`): accepted by :func:`check_model_data` and not interpreted.
 PROVENANCE_KEYS = ("beam", "config", "counts", "error_normalisers", "error_units", "errors", "loads", "mesh",
@@ -49,7 +52,7 @@ def check_model_data(data) -> None:
     """Raise ValueError, naming the key, unless ``data`` is a valid model mapping (see the module notes)."""
     if not isinstance(data, dict):
         raise ValueError("a PRB model must be a mapping with keys lengths, stiffness, phi0, tip_offset")
-    allowed = DICT_KEYS + PROVENANCE_KEYS
+    allowed = DICT_KEYS + INERTIA_KEYS + PROVENANCE_KEYS
     for key in data:
         if key not in allowed:
             close = difflib.get_close_matches(str(key), allowed, n=1)
@@ -71,10 +74,11 @@ def check_model_data(data) -> None:
     for key in ("tip_offset", "base_length"):
         if key in data:
             finite_real(data[key], key)
-    if "units" in data and data["units"] != UNITS:
+    expected = UNITS | INERTIA_UNITS if any(k in data for k in INERTIA_KEYS) else UNITS
+    if "units" in data and data["units"] != expected:
         units = data["units"]
-        wrong = ([k for k in UNITS if units.get(k) != UNITS[k]] or sorted(set(units) - set(UNITS))
+        wrong = ([k for k in expected if units.get(k) != expected[k]] or sorted(set(units) - set(expected))
                  if isinstance(units, dict) else ["units"])
-        raise ValueError(f"units.{wrong[0]} must be {UNITS.get(wrong[0], 'absent')!r}; prbcas models use "
-                         + ", ".join(f"{k} in {u}" for k, u in UNITS.items()))
+        raise ValueError(f"units.{wrong[0]} must be {expected.get(wrong[0], 'absent')!r}; prbcas models use "
+                         + ", ".join(f"{k} in {u}" for k, u in expected.items()))
     check_stiffness_range([float(v) for v in data["stiffness"]])
