@@ -27,8 +27,10 @@ integrator ``implicitfast``, which treats joint damping implicitly, MuJoCo then 
 gradient flow d q̇ = −∇V of the PRB's potential and settles at its equilibrium (e.g. in
 ``mujoco.viewer`` under a mouse force). The time step must resolve the relaxation times d_i/k_i (the
 springs are explicit: stable below about 2·d_i/k_i, less under loads that stiffen the chain); the
-default 0.1 ms is 1% of τ_d. With ``linear_density`` the default damping is 0 (the member's own
-dynamics) and the time step must resolve the segments' periods √(I/k) (microseconds for a CTR tube).
+default 0.1 ms is 1% of τ_d. With ``linear_density``, or for a model with its own inertia
+(:meth:`PRBModel.with_inertia`, docs/dynamics.md), the default damping is 0 (the member's own
+dynamics; ``damping=`` still sets one) and the time step must resolve the chain's periods (its highest
+frequency ``model.modes(model.dof)[-1]``; microseconds for a CTR tube).
 
 Geometry (capsules of ``radius``) is visual only: contype and conaffinity are 0 (a PRB chain is not a
 contact model).
@@ -89,8 +91,9 @@ def planar_mjcf_root(model: PRBModel, units, *, linear_density, gravity, damping
     if joints != "ball":
         raise ValueError(f"spatial_joints applies to spatial models; a planar model has hinges about z "
                          f"(got spatial_joints={joints!r})")
-    if damping is None:
-        damping = relaxation_time * model.stiffness if linear_density is None else 0.0
+    if damping is None:  # a model with mass (its own inertia or linear_density) has its own dynamics: undamped
+        massless = linear_density is None and getattr(model, "inertia", None) is None
+        damping = relaxation_time * model.stiffness if massless else 0.0
     chain = rigid_chain(model, units, linear_density=linear_density, gravity=gravity, damping=damping,
                         radius=radius, regularising_time=regularising_time)
     return planar_chain_mjcf(chain, name, float(timestep), integrator)

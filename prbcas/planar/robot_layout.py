@@ -17,6 +17,11 @@ Both :func:`prbcas.planar.mjcf.planar_mjcf_root` and :func:`prbcas.planar.urdf.p
 Units, mass and the options are those of :mod:`prbcas.io.robot_layout`. The regularising inertia of a
 massless segment is that of a uniform rod whose moment about its own joint is k_i·τ_r² (a joint
 alone then has the natural period 2π·τ_r).
+
+A model with inertia (:meth:`PRBModel.with_inertia`) is laid out with its own link masses m_i, centres
+(a_i, b_i) and moments I_i about z (converted from kg, mm, kg·mm² to the output units); the body's
+principal moments are then (m_i r²/2, I_i, I_i), of which only the one about z acts in the plane.
+``linear_density`` is refused for such a model (it has its inertia already).
 """
 
 from __future__ import annotations
@@ -133,7 +138,8 @@ def rigid_chain(model, units: str = "mm", *, linear_density=None, gravity=None, 
         A planar PRB model (spatial models: :func:`prbcas.spatial.robot_layout.spatial_rigid_chain`).
     units : {"mm", "si"}
     linear_density : float or array_like (n,), optional
-        Mass per length of each segment (kg/m). Default: massless (regularising inertia).
+        Mass per length of each segment (kg/m). Default: the model's own inertia if it has one
+        (:meth:`PRBModel.with_inertia`), else massless (regularising inertia).
     gravity : array_like (3,), optional
         Gravity in the base frame (m/s²); needs ``linear_density``. Default: none.
     damping : float or array_like (n,)
@@ -155,22 +161,34 @@ def rigid_chain(model, units: str = "mm", *, linear_density=None, gravity=None, 
     n = model.dof
     damping = per_joint(damping, n, "damping") * scale
     lower, upper = _limits(joint_limits, model)
-    opts = physical_options(units, scale, model.lengths, model.total_length, linear_density=linear_density,
+    own = getattr(model, "inertia", None)
+    if own is not None and linear_density is not None:
+        raise ValueError("linear_density applies to a model without inertia; this model carries its own "
+                         "(PRBModel.with_inertia): leave linear_density out")
+    # a model with inertia has weight: gravity is checked as if a density were given, the masses are its own
+    opts = physical_options(units, scale, model.lengths, model.total_length,
+                            linear_density=1.0 if own is not None else linear_density,
                             gravity=gravity, radius=radius, regularising_time=regularising_time)
     lengths = model.lengths * scale
     k = model.stiffness * scale
     massless = opts.masses is None
     mass = 3.0 * (k * float(regularising_time) ** 2) / lengths**2 if massless else opts.masses
+    coms = np.column_stack([0.5 * lengths, np.zeros(n)])
+    if own is not None:
+        kg = METRES_PER_UNIT[units] / 1e-3 / 1000.0  # model mass units per kg: 1e-3 (t) or 1 (kg)
+        mass, coms = own.masses * kg, own.centres * scale
     bodies = []
     offset = model.base_length * scale
     for i in range(n):
         transverse, axial = rod_inertia(mass[i], lengths[i], opts.radius)
         if massless:
             axial = transverse
+        elif own is not None:
+            transverse = own.inertias[i] * kg * scale**2
         joint = JointSpec(f"joint_{i + 1}", (0.0, 0.0, 1.0), float(k[i]), float(model.phi0[i]),
                           float(damping[i]), float(lower[i]), float(upper[i]))
         bodies.append(BodySpec(name=f"link_{i + 1}", offset=(float(offset), 0.0, 0.0), length=float(lengths[i]),
-                               joints=(joint,), mass=float(mass[i]), com=(0.5 * float(lengths[i]), 0.0, 0.0),
+                               joints=(joint,), mass=float(mass[i]), com=(float(coms[i, 0]), float(coms[i, 1]), 0.0),
                                inertia=(float(axial), float(transverse), float(transverse))))
         offset = lengths[i]
     return RigidChain(bodies=tuple(bodies), base_length=float(model.base_length * scale),

@@ -28,7 +28,8 @@ URDF has no joint springs. The stiffness k_i and reference φ0_i are written twi
 
 ``prbcas export --format urdf`` also writes the JSON model file beside the URDF. Joint damping, when
 given, is the standard ``<dynamics damping>`` (Pinocchio reads it into ``model.damping``). Mass is as
-in MJCF: the regularising inertia by default, or ``linear_density`` (:mod:`prbcas.io.robot_layout`).
+in MJCF: the regularising inertia by default, or ``linear_density`` (:mod:`prbcas.io.robot_layout`), or
+the model's own link inertia (:meth:`PRBModel.with_inertia`) when it has one.
 """
 
 from __future__ import annotations
