@@ -34,6 +34,7 @@ STUDIES = {
     "classic": "classic_baselines.py",
     "mujoco": "mujoco_example.py",
     "mujoco-spatial": "mujoco_spatial.py",
+    "dynamics": "dynamics.py",
     "report-checks": "report_checks.py",  # the side computations studies/REPORT.md quotes
 }
 #: Studies that need an optional extra: skipped with a one-line notice where it is not installed.
