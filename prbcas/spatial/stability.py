@@ -32,10 +32,9 @@ fraction of the cost.
   about those coordinates, not a dynamic stability (flutter) analysis. A positive definite
   symmetric part of A implies it and is tried first.
 
-Cost: a load too small to destabilise any configuration of the chain is accepted without
-factorising anything (:meth:`RodStability.surely_stable`, a bound on ‖∂(Jᵀw)/∂φ‖₂ against min k,
-as the planar solver bounds its compression); the others cost one assembly of A (O(n²) 3×3 blocks in
-NumPy) and a Cholesky factorisation, an eigenvalue decomposition only where that fails.
+A load too small to destabilise any configuration of the chain is accepted without factorising
+anything (:meth:`RodStability.surely_stable`); the others cost one assembly of A and a Cholesky
+factorisation, an eigenvalue decomposition only where that fails.
 
 The chain at the rod's shape is close to, but not exactly at, its own equilibrium (its residual is
 the discretisation error, O(1/n²)). Where it tests unstable there, up to two Newton steps on the
@@ -60,7 +59,7 @@ import math
 import numpy as np
 from numpy.polynomial import legendre as npleg
 
-from .collocation import RodCollocation, lagrange_basis
+from .collocation import RodCollocation
 from .rotations import quat_to_matrix
 
 #: Links of the Hencky chain of the stability test (module notes: decision band ~2e-4 of a critical load).
@@ -217,23 +216,14 @@ def quat_product(p: np.ndarray, q: np.ndarray) -> np.ndarray:
 
 
 def state_operator(col: RodCollocation, s: np.ndarray) -> np.ndarray:
-    """The matrix (len(s), 1 + K(d+1)) taking the state columns [x(0), x_1, …] of a solution to its
-    states at arc lengths ``s``, as :meth:`RodCollocation.evaluate` computes them (interval ends as
-    stored, other points by the interval's polynomial)."""
-    K, d, h = col.mesh.intervals, col.mesh.degree, col.h
-    P = np.zeros((s.size, 1 + K * (d + 1)))
-    t = s / h
-    k = np.clip(np.floor(t).astype(int), 0, K - 1)
-    tau = t - k
-    at_end = np.isclose(tau, 1.0, rtol=0, atol=1e-12) | np.isclose(tau, 0.0, rtol=0, atol=1e-12)
-    for i in range(s.size):
-        if at_end[i]:
-            node = int(round(t[i]))
-            P[i, 0 if node == 0 else node * (d + 1)] = 1.0
-        else:
-            cols = [0 if k[i] == 0 else k[i] * (d + 1)] + [k[i] * (d + 1) + 1 + j for j in range(d)]
-            P[i, cols] = lagrange_basis(col.nodes, np.array([tau[i]]))[0]
-    return P
+    """The matrix P (len(s), 1 + m) with states(s) = P [x(0); x_1; …; x_m] for the m state columns of
+    a solution: :meth:`RodCollocation.evaluate` is linear in them, so P is read off its values for
+    unit columns (x(0) the clamp's fixed state)."""
+    m = col.n_unknowns // 7
+    Z = np.zeros((m + 1, col.n_unknowns))
+    Z[np.arange(1, m + 1), 7 * np.arange(m)] = 1.0  # row c + 1: state column c has q0 = 1
+    q0 = col.evaluate(Z, s)[:, :, 0]
+    return np.column_stack([q0[0] / col.x_start[0], (q0[1:] - q0[0]).T])
 
 
 class Verdict:
