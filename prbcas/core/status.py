@@ -22,7 +22,9 @@ class Status(StrEnum):
     SUCCESS_BY_CONTINUATION
         Converged by load continuation from the unloaded state.
     SUCCESS_STABILISED
-        Newton had reached an unstable stationary point; IPOPT (a minimiser) found the stable one.
+        A solver had reached an unstable equilibrium; the stable one was found instead (planar: by IPOPT,
+        a minimiser, from the unloaded shape; spatial: by continuation along a symmetry-breaking
+        perturbation that is then removed).
     ACCEPTABLE
         IPOPT stopped at its *acceptable* tolerance, not its own: usable, but not converged.
     MAX_ITERATIONS
