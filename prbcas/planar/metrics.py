@@ -16,7 +16,22 @@ Normalisers and "not applicable". The normalisers are returned under ``"normalis
 (for instance no moment in the load set, max_q |m| = 0) has no normaliser: its error is ``None``
 ("not applicable", printed "—" by the command line), its normaliser ``None``, and its key is listed
 under ``"not_applicable"``; its absolute error (N or N·mm) is still under ``"absolute_errors"``.
-Nothing is ever divided by a made-up 1 N·mm.
+Nothing is ever divided by a made-up 1 N·mm. Nor by round-off: a component whose normaliser is at
+most :data:`ROUND_OFF_REL` (1e-12) times the largest of the three (the moment's taken over S, so all
+three are forces) is the round-off of the others — ``psi = [0, 2π, 3]`` gives max_q |f_y| = f·sin(2π)
+≈ 1e-18 N — and is not applicable in the same way.
+
+Taring (``tare=True``, reading "tip" only). A user of a force sensor zeroes it at no load. The
+model's unloaded tip p̂(φ0) (Eq. 6; φ0 is its no-load equilibrium) misses the continuum's unloaded
+tip p_t^0 by d = p̂(φ0) − p_t^0 (returned as ``tip_offset``; Algorithm 2's 3-DoF CTR chain: about
+(0.106, 0.058) mm). Tared, each measured tip pose p_t^q becomes p_t^q + d (x, y and θ alike) before
+the tip inverse, so the unloaded continuum tip maps to the model's unloaded tip and reads ŵ = 0. The
+position errors e_x, e_y, e_θ are not tared (they compare forward predictions).
+
+Restricting the loads (``only``): a boolean mask over the solution's loads; the loads outside do
+not enter at all, as if ``evaluate`` had been given that subset (``n_loads`` counts those that
+entered). Comparing methods on the loads every one of them evaluated is then
+``only = ok_1 & ok_2 & ...`` from the ``details`` masks of a first pass.
 
 Readings of ŵ (``wrench_estimate``)
 -----------------------------------
@@ -52,6 +67,7 @@ non-zero count raises a :class:`LeftOutLoadsWarning`, so that a biased mean cann
 
 from __future__ import annotations
 
+import numbers
 import warnings
 
 import numpy as np
@@ -65,6 +81,9 @@ from .solve import solution_for
 ERROR_KEYS = ("e_x", "e_y", "e_theta", "e_fx", "e_fy", "e_m")
 WRENCH_ESTIMATES = ("ik", "tip", "ik-jacobian", "equilibrium")
 FORCE_NORMALISERS = ("max", "range")
+#: A wrench component whose normaliser is at most this fraction of the largest one (moments over the
+#: member's length S) is round-off of the others, not a load: its error is not applicable (module notes).
+ROUND_OFF_REL = 1e-12
 
 
 class LeftOutLoadsWarning(UserWarning):
@@ -83,7 +102,8 @@ def _percent(abs_errors: np.ndarray, normaliser: float | None) -> float | None:
 
 def evaluate(model: PRBModel, beam: Beam, loads=None, solution: BatchSolution | None = None,
              mesh: Mesh | None = None, theta_scale: float | None = None, details: bool = False,
-             wrench_estimate: str = "ik", force_normaliser: str = "max") -> dict:
+             wrench_estimate: str = "ik", force_normaliser: str = "max", tare: bool = False,
+             only=None) -> dict:
     """Eq. (16) errors of ``model`` against the continuum model of ``beam`` under ``loads``.
 
     Parameters
@@ -104,6 +124,12 @@ def evaluate(model: PRBModel, beam: Beam, loads=None, solution: BatchSolution | 
         measured tip pose alone (``"tip"``), or the two consistency readings.
     force_normaliser : {"max", "range"}
         Divide the wrench errors by max_q |w| (default, Eq. 16) or by the range max_q w − min_q w.
+    tare : bool
+        With ``wrench_estimate="tip"`` only: shift each measured tip pose by the model's unloaded
+        tip offset before the tip inverse (module notes, "Taring").
+    only : array_like of bool (N,), optional
+        Evaluate on these loads of the solution only (the others do not enter at all: not in
+        ``n_loads``, the means or the normalisers; the same as evaluating on that subset).
 
     Returns
     -------
@@ -119,27 +145,31 @@ def evaluate(model: PRBModel, beam: Beam, loads=None, solution: BatchSolution | 
     LeftOutLoadsWarning
         When any load is left out of a mean (module notes).
     """
-    _check_arguments(model, wrench_estimate, force_normaliser)
+    _check_arguments(model, wrench_estimate, force_normaliser, tare)
+    theta_scale = _check_theta_scale(theta_scale)
     sol = solution_for(beam, loads, solution, mesh)
     if model.total_length > beam.length * (1 + 1e-6):
         raise ValueError(f"model length {model.total_length:g} mm exceeds the beam's {beam.length:g} mm")
-    good = sol.converged()
-    n_fail_c = int(sol.n_failed)
+    keep = _only_mask(only, len(sol))
+    n_entered = int(keep.sum())
+    good = _select(sol, keep & np.asarray(sol.success, dtype=bool))
+    n_fail_c = int((keep & ~np.asarray(sol.success, dtype=bool)).sum())
     if len(good) == 0:
         raise ValueError("every continuum solve failed; no errors can be computed")
     W = good.loads.wrenches
     S = float(beam.length)
     tips, phi_ik = _continuum_ik(model, good, S)
+    offset = tip_offset(model, good) if tare else np.zeros(3)
     eq = model.equilibrium(W, guess=phi_ik)
     ok = np.asarray(eq.success, dtype=bool) & np.asarray(eq.stable, dtype=bool)
     n_unstable = int((np.asarray(eq.success, dtype=bool) & ~np.asarray(eq.stable, dtype=bool)).sum())
     norms = _normalisers(good, tips, S, theta_scale, force_normaliser)
-    w_hat, used_w, n_fail_tip = _wrench_estimate(model, wrench_estimate, phi_ik, tips, eq, ok)
+    w_hat, used_w, n_fail_tip = _wrench_estimate(model, wrench_estimate, phi_ik, tips + offset, eq, ok)
     dp = np.abs(tips[ok] - eq.tip[ok])
     dw = np.abs(W - w_hat)[used_w]
     out = {
         **_errors(dp, dw, norms),
-        "n_loads": int(len(sol)),
+        "n_loads": n_entered,
         "n_used": int(ok.sum()),
         "n_used_force": int(used_w.sum()),
         "n_failed_continuum": n_fail_c,
@@ -148,8 +178,10 @@ def evaluate(model: PRBModel, beam: Beam, loads=None, solution: BatchSolution | 
         "n_failed_tip": n_fail_tip,
         "wrench_estimate": wrench_estimate,
         "force_normaliser": force_normaliser,
+        "tare": bool(tare),
+        "tip_offset": offset.tolist(),
     }
-    _warn_left_out(out, len(sol))
+    _warn_left_out(out, n_entered)
     if details:
         out["per_load"] = {"wrench": W, "tip": tips, "prb_tip": eq.tip, "equilibrium_ok": ok,
                            "wrench_estimate": w_hat, "wrench_estimate_ok": used_w, "phi_ik": phi_ik,
@@ -157,7 +189,50 @@ def evaluate(model: PRBModel, beam: Beam, loads=None, solution: BatchSolution | 
     return out
 
 
-def _check_arguments(model: PRBModel, wrench_estimate: str, force_normaliser: str) -> None:
+def tip_offset(model: PRBModel, solution: BatchSolution) -> np.ndarray:
+    """The model's unloaded tip pose minus the continuum's, (Δx, Δy, Δθ) (mm, mm, rad): the tare.
+
+    The chain's unloaded pose is φ0 (K(φ − φ0) = Jᵀ·0 there), so its unloaded tip is p̂(φ0), Eq. (6);
+    the continuum's is ``solution.unloaded.tip``.
+    """
+    return np.asarray(model.tip(model.phi0), dtype=float).ravel() - np.asarray(solution.unloaded.tip, dtype=float)
+
+
+def _check_theta_scale(theta_scale) -> float | None:
+    if theta_scale is None:
+        return None
+    if (isinstance(theta_scale, (bool, np.bool_)) or not isinstance(theta_scale, numbers.Real)
+            or not np.isfinite(theta_scale) or theta_scale <= 0):
+        raise ValueError(f"theta_scale must be a positive finite angle (rad), got {theta_scale!r}")
+    return float(theta_scale)
+
+
+def _only_mask(only, n: int) -> np.ndarray:
+    """The boolean mask of ``only`` (all loads when None), checked against the n loads of the solution."""
+    if only is None:
+        return np.ones(n, dtype=bool)
+    mask = np.asarray(only)
+    if mask.dtype != bool or mask.shape != (n,):
+        raise ValueError(f"only must be a boolean mask of the solution's {n} loads, got dtype {mask.dtype} "
+                         f"shape {mask.shape}")
+    if not mask.any():
+        raise ValueError("only selects no load; no errors can be computed")
+    return mask
+
+
+def _select(sol: BatchSolution, keep: np.ndarray) -> BatchSolution:
+    """The solutions of the loads where ``keep`` (the generalisation of ``sol.converged()``)."""
+    idx = np.flatnonzero(keep)
+    return type(sol)(sol.collocation, sol.loads.subset(idx), sol.Z[idx], sol.success[idx],
+                     [sol.status[i] for i in idx], sol.iterations[idx], [sol.solver[i] for i in idx],
+                     sol.unloaded, sol.wall_time, [sol.messages[i] for i in idx])
+
+
+def _check_arguments(model: PRBModel, wrench_estimate: str, force_normaliser: str, tare) -> None:
+    if not isinstance(tare, (bool, np.bool_)):
+        raise ValueError(f"tare must be True or False, got {tare!r}")
+    if tare and wrench_estimate != "tip":
+        raise ValueError(f"tare=True applies to wrench_estimate='tip' (a measured tip pose), not {wrench_estimate!r}")
     if wrench_estimate not in WRENCH_ESTIMATES:
         raise ValueError(f"wrench_estimate must be one of {WRENCH_ESTIMATES}, got {wrench_estimate!r}")
     if force_normaliser not in FORCE_NORMALISERS:
@@ -184,13 +259,15 @@ def _normalisers(good: BatchSolution, tips: np.ndarray, S: float, theta_scale: f
     """S, θ_ref and the force normalisers of Eq. (16) (module notes); None where not applicable."""
     theta0 = float(good.unloaded.tip[2])
     if theta_scale is not None:
-        theta_ref = _pos_or_none(float(theta_scale))
+        theta_ref = theta_scale
     elif abs(theta0) > 1e-12:
         theta_ref = abs(theta0)
     else:
         theta_ref = _pos_or_none(float(np.abs(tips[:, 2]).max()))
     W = good.loads.wrenches
     wnorm = np.abs(W).max(axis=0) if force_normaliser == "max" else W.max(axis=0) - W.min(axis=0)
+    scale = wnorm / np.array([1.0, 1.0, S])  # N, N, N (the moment over the member's length)
+    wnorm = np.where(scale > ROUND_OFF_REL * scale.max(), wnorm, 0.0)  # round-off of the others: not applicable
     return {"S": S, "theta": theta_ref, "fx": _pos_or_none(wnorm[0]), "fy": _pos_or_none(wnorm[1]),
             "m": _pos_or_none(wnorm[2])}
 
