@@ -311,5 +311,10 @@ def test_study_quick_tables_are_byte_identical_run_to_run(tmp_path, monkeypatch)
     assert {r["method"] for r in rows} == set(study.METHODS)
     # every method under every protocol, errors from prbcas.evaluate (no study-side Eq. 16)
     for r in rows:
-        for key in ("e_x", "e_fx[ik]", "e_fx[tip]"):
+        for key in ("e_x", "e_fx[ik]", "e_fx[tip]", "e_fx[tip tared]"):
             assert isinstance(r[key], float), (r["method"], key)
+    # every method on the same loads: N less the union of the methods' failures (none here)
+    assert {r["n_common"] for r in rows} == {40}
+    assert all(r[k] == 0 for r in rows for k in ("left_out_equilibrium", "left_out_tip", "left_out_tip tared"))
+    a2 = next(r for r in rows if r["method"] == "Algorithm 2")
+    assert a2["e_fx[tip tared]"] < a2["e_fx[tip]"]  # Algorithm 2's unloaded tip offset, tared away
