@@ -24,7 +24,6 @@ from ..io.export import (
     export_model,
     read_model,
     robot_model_texts,
-    stale_export_files,
 )
 from ..io.files import check_output_dir, commit_files
 from ..io.mjcf import DEFAULT_RELAXATION_TIME, to_mjcf
@@ -173,9 +172,7 @@ def _write(args, model, formats: tuple, export_casadi) -> dict:
     if "casadi" in formats:  # checks the destination first; all files or none, the robot files included
         return export_casadi(model, args.out, extra_files=texts)
     check_output_dir(args.out, list(texts))
-    # the whole set an export owns is replaced (io.export.stale_export_files), under the folder's lock
-    return commit_files(args.out, {name: text.encode() for name, text in texts.items()},
-                        remove=lambda out: stale_export_files(out, texts))
+    return commit_files(args.out, {name: text.encode() for name, text in texts.items()})
 
 
 def _report(args, written: dict, formats: tuple, c_name: str, note: str | None = None) -> int:
