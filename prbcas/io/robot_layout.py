@@ -44,6 +44,11 @@ import numpy as np
 
 #: Default τ_r (s): the regularising inertia of a massless segment is of the order k_i·τ_r².
 REGULARISING_TIME = 1e-4
+#: Smallest regularising mass and moment of inertia written for a massless segment, in the file's
+#: units: 1000 × MuJoCo's mjMINVAL (1e-15), below which MuJoCo refuses a moving body. A tiny member
+#: (a 0.1 mm flexure of EI 1e-9 N·mm²) would get k·τ_r² below it; its segments' regularising inertia is
+#: raised to this floor, which leaves the statics exact and lengthens that joint's τ_r by √(floor/k·τ_r²).
+REGULARISING_FLOOR = 1e-12
 #: Metres per model length unit, by ``units`` name.
 METRES_PER_UNIT = {"mm": 1e-3, "si": 1.0}
 #: Unit labels written into the files, by ``units`` name.

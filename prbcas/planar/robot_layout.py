@@ -33,6 +33,7 @@ import numpy as np
 
 from ..io.robot_layout import (  # noqa: F401  (the names of prbcas.io.rigid_chain, the old path of this module)
     METRES_PER_UNIT,
+    REGULARISING_FLOOR,
     REGULARISING_TIME,
     UNIT_LABELS,
     ChainLayout,
@@ -182,6 +183,9 @@ def rigid_chain(model, units: str = "mm", *, linear_density=None, gravity=None, 
     for i in range(n):
         transverse, axial = rod_inertia(mass[i], lengths[i], opts.radius)
         if massless:
+            # raised to the floor MuJoCo can hold (REGULARISING_FLOOR), the statics unchanged
+            raise_by = max(1.0, REGULARISING_FLOOR / mass[i], REGULARISING_FLOOR / transverse)
+            mass[i], transverse = mass[i] * raise_by, transverse * raise_by
             axial = transverse
         elif own is not None:
             transverse = own.inertias[i] * kg * scale**2

@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..io.robot_layout import (
+    REGULARISING_FLOOR,
     REGULARISING_TIME,
     ChainLayout,
     SegmentSpec,
@@ -256,6 +257,10 @@ def spatial_rigid_chain(model: SpatialPRBModel, units: str = "mm", *, linear_den
         if opts.masses is None:  # isotropic k·τ_r² (a rod's axial moment would break A + B >= C)
             transverse = axial = k[i].max() * regularising_time**2
             m_i = 3.0 * transverse / lengths[i] ** 2
+            # raised to the floor MuJoCo can hold (REGULARISING_FLOOR), the statics unchanged
+            raise_by = max(1.0, REGULARISING_FLOOR / m_i, REGULARISING_FLOOR / transverse)
+            m_i, transverse = m_i * raise_by, transverse * raise_by
+            axial = transverse
         else:
             m_i = opts.masses[i]
             transverse, axial = rod_inertia(m_i, lengths[i], opts.radius)
