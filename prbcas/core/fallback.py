@@ -104,6 +104,21 @@ def check_solver(solver) -> str:
     return solver
 
 
+def unloaded_solution(sv: KindSolvers, n_wrench: int, z0, what: str) -> Outcome:
+    """The solution for w = 0 from ``z0`` (Algorithm 2, step 3), solved once per (collocation,
+    options) and cached on the collocation; :class:`UnloadedShapeError` if it cannot be solved.
+    ``what`` names the member in the message ("shape", "rod")."""
+
+    def build():
+        out = solve_load(sv, np.zeros(n_wrench), z0, z0, "newton")
+        if not out.success:
+            raise UnloadedShapeError(f"the unloaded {what} could not be solved: {out.status.value} ({out.message}); "
+                                     "refine the mesh (more intervals) or check the member's curvature (1/mm)")
+        return out
+
+    return sv.col.cached(("unloaded", sv.options), build)
+
+
 def solve_load(sv: KindSolvers, w, guess, z_unloaded, solver: str, *, previous=None, memo=None) -> Outcome:
     """One load through the whole ladder, then the kind's post-checks.
 

@@ -27,9 +27,8 @@ from ..core.fallback import (
     Attempt,
     ContinuationPolicy,
     Outcome,
-    UnloadedShapeError,
     check_solver,
-    solve_load,
+    unloaded_solution,
 )
 from ..core.options import ContinuumOptions
 from ..core.status import Status
@@ -145,15 +144,7 @@ def check_wrench(wrench) -> np.ndarray:
 def unloaded_outcome(sv: Solvers) -> Outcome:
     """The solution for w = 0 (Algorithm 2, step 3), solved once per (collocation, options)."""
 
-    def build():
-        z0 = sv.col.z_unloaded
-        out = solve_load(sv, np.zeros(3), z0, z0, "newton")
-        if not out.success:
-            raise UnloadedShapeError(f"the unloaded shape could not be solved: {out.status.value} ({out.message}); "
-                                     "refine the mesh (more intervals) or check the member's curvature (1/mm)")
-        return out
-
-    return sv.col.cached(("unloaded", sv.options), build)
+    return unloaded_solution(sv, 3, sv.col.z_unloaded, "shape")
 
 
 def check_accepted(sv: Solvers, Z, W, success, status, messages, used, stability: bool = True,

@@ -34,10 +34,9 @@ from ..core.fallback import (
     Attempt,
     ContinuationPolicy,
     Outcome,
-    UnloadedShapeError,
     check_solver,
     continuation,
-    solve_load,
+    unloaded_solution,
 )
 from ..core.options import RodOptions
 from ..core.status import Status
@@ -191,15 +190,7 @@ def check_wrench(wrench) -> np.ndarray:
 def unloaded_outcome(sv: RodSolvers) -> Outcome:
     """The solution for w = 0 from the straight rod, solved once per (collocation, options)."""
 
-    def build():
-        z_straight = sv.col.straight_guess()
-        out = solve_load(sv, np.zeros(6), z_straight, z_straight, "newton")
-        if not out.success:
-            raise UnloadedShapeError(f"the unloaded rod could not be solved: {out.status.value} ({out.message}); "
-                                     "refine the mesh (more intervals) or check the member's curvature (1/mm)")
-        return out
-
-    return sv.col.cached(("unloaded", sv.options), build)
+    return unloaded_solution(sv, 6, sv.col.straight_guess(), "rod")
 
 
 #: Steps of the stable-branch continuation of :func:`stabilise`: smaller than :data:`ROD_RAMP`'s, so
