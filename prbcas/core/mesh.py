@@ -117,6 +117,36 @@ class Mesh:
             f"({K} intervals of {h:.3g} mm) and {total:.3g} rad in all; a mesh of degree {d} resolves at most "
             f"{limit:g} rad per interval: {advice}")
 
+    def knots(self, length: float, breakpoints=()) -> np.ndarray:
+        """The interval ends on [0, S]: :attr:`intervals` equal intervals with a knot at every breakpoint.
+
+        A load along the member makes the curvature (point force) or the rotation's derivative (point
+        moment) jump at its arc, which no polynomial within one interval represents: the knots go there,
+        so the accuracy of the uniform mesh is kept (``prbcas.core.member_loads``). A breakpoint within
+        :attr:`MOVE_FRACTION` of an interval of an interior knot that no other breakpoint took moves that
+        knot; otherwise it splits its interval. With no breakpoints this is ``linspace(0, S, K + 1)``.
+        """
+        K, S = self.intervals, float(length)
+        knots = np.linspace(0.0, S, K + 1)
+        h = S / K
+        fixed = {0, K}
+        extra = []
+        for b in sorted(float(x) for x in breakpoints):
+            if not 0.0 < b < S:
+                raise ValueError(f"a mesh breakpoint must lie inside (0, {S:g}) mm, got {b!r}")
+            k = int(round(b / h))
+            if np.isclose(b, knots[k], rtol=0.0, atol=1e-12 * S) and k in fixed:
+                continue  # already a knot (a repeated breakpoint)
+            if k not in fixed and abs(b - knots[k]) <= self.MOVE_FRACTION * h:
+                knots[k] = b
+                fixed.add(k)
+            elif not np.isclose(b, knots, rtol=0.0, atol=1e-12 * S).any() and b not in extra:
+                extra.append(b)
+        return np.union1d(knots, extra) if extra else knots
+
+    #: A breakpoint this close to an interior knot (fraction of an interval) moves it (see :meth:`knots`).
+    MOVE_FRACTION: ClassVar[float] = 0.3
+
     @classmethod
     def _fits(cls, intervals: int, degree: int) -> bool:
         n = float(intervals) * degree
