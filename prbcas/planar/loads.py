@@ -1,4 +1,5 @@
-"""Sets of tip wrenches w = [fx, fy, m] (N, N, N·mm), the loading conditions q = 1..N of Eq. (8)."""
+"""Sets of loads: tip wrenches w = [fx, fy, m] (N, N, N·mm), the loading conditions q = 1..N of Eq. (8),
+with, optionally, point wrenches and a distributed force along the member (:mod:`prbcas.core.member_loads`)."""
 
 from __future__ import annotations
 
@@ -8,27 +9,55 @@ import numpy as np
 
 from ..core.checks import check_load_count, value_range, wrench_rows
 from ..core.limits import MAX_LOADS
+from ..core.member_loads import PLANAR, AlongMember
 
 __all__ = ["LoadSet", "MAX_LOADS", "value_range", "wrench_rows"]
 
 
 class LoadSet:
-    """N tip wrenches, one per row: [fx, fy, m] in N, N and N·mm.
+    """N loads: tip wrenches, one per row [fx, fy, m] in N, N and N·mm, and loads along the member.
 
     Parameters
     ----------
     wrenches : array_like, shape (N, 3) or (3,)
         Finite tip wrenches; a single wrench is accepted as a 3-vector.
+    point_loads : mapping, optional
+        Arc position s in (0, S] (mm) → (N, 3) array of point wrenches [fx, fy, m] at s (global frame,
+        dead loads), or one (3,) wrench for all loads.
+    distributed : array_like, optional
+        The distributed force (qx, qy) in N/mm: an (N, 2) array (uniform along the member, per load) or
+        one pair for all loads, each a number or a profile of s (as EI and κ0).
+
+    Attributes
+    ----------
+    wrenches : numpy.ndarray
+        The tip wrenches (N, 3).
+    along : prbcas.core.member_loads.AlongMember
+        The loads along the member (``along.is_empty`` for tip loads only).
 
     Raises
     ------
     ValueError
-        If the array is not N×3 with N >= 1, or holds non-finite values.
+        If the array is not N×3 with N >= 1, holds non-finite values, or the loads along the member are
+        malformed (the message says which and what is allowed).
     """
 
-    def __init__(self, wrenches):
+    def __init__(self, wrenches, *, point_loads=None, distributed=None):
+        if isinstance(wrenches, LoadSet) and point_loads is None and distributed is None:
+            point_loads, distributed = wrenches.along.subset(slice(None))
         self._w = wrench_rows(wrenches.wrenches if isinstance(wrenches, LoadSet) else wrenches,
                               ("fx", "fy", "m"), "(N, N, N·mm)")
+        self.along = AlongMember(PLANAR, self._w.shape[0], point_loads, distributed)
+
+    @property
+    def point_loads(self) -> dict:
+        """{arc s (mm): (N, 3) point wrenches}; empty for tip loads only."""
+        return self.along.point_loads()
+
+    @property
+    def distributed(self):
+        """The distributed force's coefficients (N, 2) (N/mm, or 1 for a profile component), or None."""
+        return self.along.coefficients
 
     @property
     def wrenches(self) -> np.ndarray:
@@ -46,9 +75,14 @@ class LoadSet:
 
     def __repr__(self) -> str:
         lo, hi = self._w.min(axis=0), self._w.max(axis=0)
+        extra = ""
+        if self.along.arcs.size:
+            extra += f", point loads at s = {', '.join(f'{a:g}' for a in self.along.arcs)} mm"
+        if self.along.shapes is not None:
+            extra += ", distributed force"
         return (
             f"LoadSet(N={len(self)}, fx=[{lo[0]:g}, {hi[0]:g}] N, fy=[{lo[1]:g}, {hi[1]:g}] N, "
-            f"m=[{lo[2]:g}, {hi[2]:g}] N·mm)"
+            f"m=[{lo[2]:g}, {hi[2]:g}] N·mm{extra})"
         )
 
     @property
@@ -57,8 +91,9 @@ class LoadSet:
         return np.abs(self._w).max(axis=0)
 
     def subset(self, mask_or_index) -> LoadSet:
-        """The loads selected by a boolean mask or an index array."""
-        return LoadSet(self._w[mask_or_index])
+        """The loads selected by a boolean mask or an index array (with their loads along the member)."""
+        points, dist = self.along.subset(mask_or_index)
+        return LoadSet(self._w[mask_or_index], point_loads=points, distributed=dist)
 
     @classmethod
     def grid(cls, fx=0.0, fy=0.0, m=0.0) -> LoadSet:
@@ -89,10 +124,12 @@ class LoadSet:
         """
         if isinstance(rtol, bool) or not isinstance(rtol, numbers.Real) or not 0 < rtol <= 1e-3:
             raise ValueError(f"rtol must be a number in (0, 1e-3], got {rtol!r}")
-        step = float(rtol) * np.where(self.max_abs > 0, self.max_abs, 1.0)
-        cells = np.round(self._w / step) + 0.0  # + 0.0 makes -0.0 equal to 0.0 byte for byte
+        rows = self.along.parameters(self._w)  # the tip wrench and every load along the member
+        scale = np.abs(rows).max(axis=0)
+        step = float(rtol) * np.where(scale > 0, scale, 1.0)
+        cells = np.round(rows / step) + 0.0  # + 0.0 makes -0.0 equal to 0.0 byte for byte
         _, first = np.unique(cells, axis=0, return_index=True)
-        return LoadSet(self._w[np.sort(first)])
+        return self.subset(np.sort(first))
 
     @classmethod
     def polar(cls, f=0.0, psi=0.0, m=0.0, endpoint: bool = True) -> LoadSet:

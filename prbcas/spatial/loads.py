@@ -14,9 +14,17 @@ import numpy as np
 
 from ..core.checks import check_load_count, value_range, wrench_rows
 from ..core.limits import MAX_LOADS
+from ..core.member_loads import SPATIAL, AlongMember
 from ..planar.loads import LoadSet
 
 COLUMNS = ("fx", "fy", "fz", "mx", "my", "mz")
+
+
+def _embed(W: np.ndarray) -> np.ndarray:
+    """Planar wrenches (N, 3) [fx, fy, m] as spatial ones (N, 6) [fx, fy, 0, 0, 0, m]."""
+    out = np.zeros((W.shape[0], 6))
+    out[:, 0], out[:, 1], out[:, 5] = W[:, 0], W[:, 1], W[:, 2]
+    return out
 
 
 def sphere_directions(count: int) -> np.ndarray:
@@ -31,11 +39,24 @@ def sphere_directions(count: int) -> np.ndarray:
 
 
 class SpatialLoadSet:
-    """N spatial tip wrenches, one per row [fx, fy, fz, mx, my, mz] (N, N·mm).
+    """N spatial loads: tip wrenches, one per row [fx, fy, fz, mx, my, mz] (N, N·mm), and loads along the rod.
 
     Parameters
     ----------
     wrenches : array_like (N, 6) or (6,)
+    point_loads : mapping, optional
+        Arc position s in (0, S] (mm) → (N, 6) array of point wrenches at s (base frame, dead loads), or
+        one (6,) wrench for all loads.
+    distributed : array_like, optional
+        The distributed force (qx, qy, qz) in N/mm: an (N, 3) array or one triple for all loads (numbers
+        or profiles of s).
+
+    Attributes
+    ----------
+    wrenches : numpy.ndarray
+        The tip wrenches (N, 6).
+    along : prbcas.core.member_loads.AlongMember
+        The loads along the rod (``along.is_empty`` for tip loads only).
 
     Raises
     ------
@@ -43,13 +64,26 @@ class SpatialLoadSet:
         If the array is not N×6 with N >= 1 or holds non-finite values.
     """
 
-    def __init__(self, wrenches):
+    def __init__(self, wrenches, *, point_loads=None, distributed=None):
         if isinstance(wrenches, SpatialLoadSet):
+            if point_loads is None and distributed is None:
+                point_loads, distributed = wrenches.along.subset(slice(None))
             wrenches = wrenches.wrenches
         if isinstance(wrenches, (str, bytes)) or isinstance(wrenches, LoadSet):
             raise ValueError("wrenches must be an N×6 array [fx, fy, fz, mx, my, mz]; convert a planar "
                              "LoadSet with SpatialLoadSet.from_planar")
         self._w = wrench_rows(wrenches, COLUMNS, "(N, N·mm)")
+        self.along = AlongMember(SPATIAL, self._w.shape[0], point_loads, distributed)
+
+    @property
+    def point_loads(self) -> dict:
+        """{arc s (mm): (N, 6) point wrenches}; empty for tip loads only."""
+        return self.along.point_loads()
+
+    @property
+    def distributed(self):
+        """The distributed force's coefficients (N, 3), or None."""
+        return self.along.coefficients
 
     @property
     def wrenches(self) -> np.ndarray:
@@ -72,7 +106,8 @@ class SpatialLoadSet:
 
     def subset(self, index) -> SpatialLoadSet:
         """The loads selected by a boolean mask or an index array."""
-        return SpatialLoadSet(self._w[index])
+        points, dist = self.along.subset(index)
+        return SpatialLoadSet(self._w[index], point_loads=points, distributed=dist)
 
     def __repr__(self) -> str:
         return f"SpatialLoadSet(N={len(self)}, max |F| = {np.linalg.norm(self._w[:, :3], axis=1).max():g} N, " \
@@ -80,11 +115,18 @@ class SpatialLoadSet:
 
     @classmethod
     def from_planar(cls, loads) -> SpatialLoadSet:
-        """Embed planar wrenches [fx, fy, m] as [fx, fy, 0, 0, 0, m]."""
-        W = np.asarray(loads.wrenches if isinstance(loads, LoadSet) else LoadSet(loads).wrenches)
-        out = np.zeros((W.shape[0], 6))
-        out[:, 0], out[:, 1], out[:, 5] = W[:, 0], W[:, 1], W[:, 2]
-        return cls(out)
+        """Embed planar loads: wrenches [fx, fy, m] as [fx, fy, 0, 0, 0, m], point loads likewise, (qx, qy) as
+        (qx, qy, 0)."""
+        loads = loads if isinstance(loads, LoadSet) else LoadSet(loads)
+        out = _embed(np.asarray(loads.wrenches))
+        points = {s: _embed(v) for s, v in loads.point_loads.items()} or None
+        dist = None
+        along = loads.along
+        if along.shapes is not None:
+            dist = (np.hstack([along.coefficients, np.zeros((len(loads), 1))])
+                    if all(isinstance(v, float) and v == 1.0 for v in along.shapes)
+                    else (*along.subset(slice(None))[1], 0.0))
+        return cls(out, point_loads=points, distributed=dist)
 
     @classmethod
     def grid(cls, fx=0.0, fy=0.0, fz=0.0, mx=0.0, my=0.0, mz=0.0) -> SpatialLoadSet:
