@@ -6,8 +6,10 @@ the continuum solution. For the no-load shape and every load q:
 1. segment frames from the chords p(s_i) − p(s_{i−1}) plus the material twist: the rod's frame at
    the segment's mid arc length turned by the smallest rotation onto the chord
    (:func:`segment_frames`; in the plane, the chord angle of Eq. 10);
-2. joint coordinates by inverse kinematics, φ_i = log(F_{i−1}ᵀ F_i) (the 3D Eq. 10), and
-   Δφ^q = φ^q − φ^0; the tip offset φ_{n+1} = log(F_nᵀ R(S)) of the no-load shape;
+2. joint coordinates by inverse kinematics, φ_i = log(F_{i−1}ᵀ F_i) (the 3D Eq. 10), the rotation
+   vector continued along the member so that it passes π as the planar joint angle does
+   (:func:`continued_configuration`), and Δφ^q = φ^q − φ^0; the tip offset φ_{n+1} = log(F_nᵀ R(S))
+   of the no-load shape, continued the same way;
 3. joint torques τ^q = J(φ^q)ᵀ w^q (Eq. 7) with the exact 6 × 3n Jacobian at the deflected chain;
 
 and then, per joint i and axis a (bending about d1, d2; twist), the least-squares stiffness of
@@ -36,7 +38,7 @@ from ..core.mesh import Mesh
 from .chain import SpatialPRBModel
 from .loads import SpatialLoadSet
 from .member import Rod
-from .rotations import BASE_FRAME, log_so3, rotation_between
+from .rotations import BASE_FRAME, continued_log, exp_np, log_so3, principal_log, rotation_angle, rotation_between
 from .solve import RodBatchSolution, solve_rods
 from .stability import joint_stiffness
 
@@ -65,15 +67,63 @@ def check_lengths(lengths, n: int, S: float) -> np.ndarray:
     return l
 
 
+#: Sub-steps per rod interval of the path along which joint coordinates are continued; doubled
+#: (up to :data:`MAX_PATH_STEPS`) until no step turns the frame by more than :data:`PATH_STEP_ANGLE`.
+PATH_STEPS, MAX_PATH_STEPS, PATH_STEP_ANGLE = 8, 4096, np.pi / 8
+#: Sub-steps of the (smallest, below π) rotation between a mid-span material frame and its segment frame.
+CHORD_STEPS = 8
+
+
 def chain_configuration(sol, lengths: np.ndarray, S: float):
     """Joint coordinates (N, n, 3) of the continuum solution(s) at the joints of ``lengths``, and the
-    last segment frames (N, 3, 3). ``sol`` is a RodBatchSolution or a RodSolution."""
+    last segment frames (N, 3, 3). ``sol`` is a RodBatchSolution or a RodSolution (module notes,
+    :func:`continued_configuration`)."""
+    phi, _, last = continued_configuration(sol, lengths, S)
+    return phi, last
+
+
+def continued_configuration(sol, lengths: np.ndarray, S: float):
+    """Joint coordinates (..., n, 3), tip offsets (..., 3) and last segment frames (..., 3, 3), each
+    rotation vector continued along the member (3D Eq. 10 past π).
+
+    φ_i is a rotation vector of F_{i−1}ᵀF_i; which one (|φ| may pass π, as the planar joint angle
+    may) is fixed by continuity along the path of frames P from F_{i−1} to F_i: the smallest rotation
+    from F_{i−1} onto the rod's frame R at the mid arc length of segment i − 1 (the clamp for i = 1),
+    R(s) along the rod to the mid arc length of segment i, and the smallest rotation onto F_i; φ_i is
+    the rotation vector of F_{i−1}ᵀP continued from 0 (:func:`prbcas.spatial.rotations.continued_log`).
+    In the plane this is the planar chord-angle difference exactly. The tip offset φ_{n+1} is the same
+    from F_n to R(S).
+    """
     s = np.concatenate([[0.0], np.cumsum(lengths)])
     s[-1] = S
     mid = 0.5 * (s[:-1] + s[1:])
-    points = sol.shape(s)
-    frames = segment_frames(points, sol.frames(mid))
-    return joint_coordinates(frames), frames[..., -1, :, :]
+    mid_frames = sol.frames(mid)
+    frames = segment_frames(sol.shape(s), mid_frames)  # (..., n, 3, 3)
+    nodes = np.concatenate([[0.0], mid, [S]])
+    steps = PATH_STEPS
+    while True:
+        t = np.linspace(0.0, 1.0, steps + 1)
+        arcs = nodes[:-1, None] + (nodes[1:] - nodes[:-1])[:, None] * t  # (n + 1, steps + 1)
+        R = sol.frames(arcs.ravel()).reshape(frames.shape[:-3] + arcs.shape + (3, 3))
+        turn = rotation_angle(np.swapaxes(R[..., :-1, :, :], -1, -2) @ R[..., 1:, :, :])
+        if turn.max(initial=0.0) <= PATH_STEP_ANGLE:
+            break
+        if steps >= MAX_PATH_STEPS:
+            raise ValueError("the rod's frame turns too fast between the joints to continue the joint rotations")
+        steps *= 2
+    lead = frames.shape[:-3]
+    start = np.concatenate([np.broadcast_to(BASE_FRAME, lead + (1, 3, 3)), frames], axis=-3)  # F_0 … F_n
+    end = np.concatenate([frames, R[..., -1:, -1, :, :]], axis=-3)  # F_1 … F_n, R(S)
+    path = np.concatenate([_geodesic(start, R[..., 0, :, :]), R, _geodesic(R[..., -1, :, :], end)], axis=-3)
+    psi = continued_log(np.swapaxes(start, -1, -2)[..., None, :, :] @ path)  # (..., n + 1, 3)
+    return psi[..., :-1, :], psi[..., -1, :], frames[..., -1, :, :]
+
+
+def _geodesic(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """Frames A exp(t log(AᵀB)), t = 0 … 1 in :data:`CHORD_STEPS` steps: (..., CHORD_STEPS + 1, 3, 3)."""
+    v = principal_log(np.swapaxes(A, -1, -2) @ B)
+    t = np.linspace(0.0, 1.0, CHORD_STEPS + 1)[:, None]
+    return A[..., None, :, :] @ exp_np(v[..., None, :] * t)
 
 
 def segment_frames(points: np.ndarray, mid_frames: np.ndarray) -> np.ndarray:
@@ -93,7 +143,8 @@ def segment_frames(points: np.ndarray, mid_frames: np.ndarray) -> np.ndarray:
 
 
 def joint_coordinates(frames: np.ndarray) -> np.ndarray:
-    """Rotation vectors φ_i = log(F_{i−1}ᵀ F_i) of segment frames (..., n, 3, 3), F_0 the clamp (3D Eq. 10)."""
+    """Principal rotation vectors φ_i = log(F_{i−1}ᵀ F_i), |φ_i| < π, of segment frames (..., n, 3, 3),
+    F_0 the clamp (3D Eq. 10 without continuation; :func:`continued_configuration` continues past π)."""
     base = np.broadcast_to(BASE_FRAME, frames.shape[:-3] + (1, 3, 3))
     prev = np.concatenate([base, frames[..., :-1, :, :]], axis=-3)
     return log_so3(np.swapaxes(prev, -1, -2) @ frames)
@@ -161,8 +212,7 @@ def _fit_one(rod, sol, n, lengths, n_failed, undetermined) -> SpatialPRBModel:
     t0 = time.perf_counter()
     S = rod.length
     l = check_lengths(lengths, n, S)
-    phi0, last0 = chain_configuration(sol.unloaded, l, S)
-    tip_offset = log_so3(last0.T @ sol.unloaded.tip_rotation)
+    phi0, tip_offset, _ = continued_configuration(sol.unloaded, l, S)
     phi, _ = chain_configuration(sol, l, S)  # N × n × 3
     dphi = phi - phi0[None]
     provisional = SpatialPRBModel(l, np.ones((n, 3)), phi0, tip_offset)

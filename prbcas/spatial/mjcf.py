@@ -35,7 +35,9 @@ units) and ``prbcas_phi0`` (n × 3, rad), either
   ``mujoco.set_mjcb_passive(None)``).
 
 The correction is (*) minus whatever MuJoCo's native ball spring gives (it reads ``jnt_stiffness``),
-so qfrc_passive + correction is the PRB spring whatever stiffness the file carries. Without it, a
+so qfrc_passive + correction is the PRB spring whatever stiffness the file carries. A quaternion fixes
+φ_i only up to its branch (θ + 2πk)a; the springs continue φ_i from their previous evaluation
+(:meth:`SpatialSprings.reset`), so a joint turned past π keeps the spring of its continued angle. Without it, a
 model loaded in the plain MuJoCo viewer has the exact kinematics but only the native springs (none,
 unless K is isotropic and φ0 = 0): that is stated in the file's ``prbcas_spring`` text.
 
@@ -83,6 +85,7 @@ from .robot_layout import (
     rotation_vector,
     spatial_rigid_chain,
 )
+from .rotations import unwrap_rotation_vector
 
 #: Names of the ``<custom>`` numerics that carry the anisotropic springs.
 STIFFNESS_NUMERIC, PHI0_NUMERIC = "prbcas_stiffness", "prbcas_phi0"
@@ -99,12 +102,15 @@ def qpos_of(phi, joints: str = "ball") -> np.ndarray:
     return np.concatenate([quaternion(p) for p in phi])
 
 
-def phi_of(qpos, joints: str = "ball") -> np.ndarray:
-    """Joint rotation vectors (n, 3), |φ_i| ≤ π, of a spatial PRB model's MuJoCo qpos (inverse of :func:`qpos_of`)."""
+def phi_of(qpos, joints: str = "ball", reference=None) -> np.ndarray:
+    """Joint rotation vectors (n, 3) of a spatial PRB model's MuJoCo qpos (inverse of :func:`qpos_of`):
+    |φ_i| ≤ π, or with ``reference`` (n, 3) the rotation vectors nearest it, past π if need be
+    (:func:`prbcas.spatial.rotations.unwrap_rotation_vector`)."""
     if joints == "hinge":
-        return phi_of_cardan(qpos)
-    q = np.asarray(qpos, dtype=float).reshape(-1, 4)
-    return np.array([rotation_vector(qi) for qi in q])
+        phi = phi_of_cardan(qpos)
+    else:
+        phi = np.array([rotation_vector(qi) for qi in np.asarray(qpos, dtype=float).reshape(-1, 4)])
+    return phi if reference is None else unwrap_rotation_vector(phi, np.reshape(reference, phi.shape))
 
 
 def natively_exact(stiffness, phi0) -> bool:
@@ -150,17 +156,43 @@ class SpatialSprings:
         width = 1 if self.joints == "ball" else 3  # MuJoCo's spring parameters per spherical joint
         self.native_stiffness = np.array([mj_model.jnt_stiffness[j.id:j.id + width] for j in first])
         self.native_reference = np.array([mj_model.qpos_spring[a:a + width] for a in self.qposadr])
+        self.reset()
+
+    def reset(self, phi=None) -> None:
+        """Restart the continuation of the joint rotation vectors at φ (n, 3) (default φ0).
+
+        A quaternion (or a Cardan triplet) fixes φ_i only up to the branch (θ + 2πk)a; the springs take
+        the branch nearest the φ of their previous evaluation, so a joint turned past π along a
+        simulation or a load path keeps its continued angle and the spring K(φ − φ0) of the PRB model
+        (the chain's coordinates are continuous, :mod:`prbcas.spatial.chain`). Call this after setting
+        qpos to a configuration not reached continuously from the last one evaluated.
+        """
+        phi = self.phi0 if phi is None else np.asarray(phi, dtype=float).reshape(self.phi0.shape)
+        if not np.isfinite(phi).all():
+            raise ValueError("phi must be finite joint rotation vectors")
+        self.phi = phi.copy()
+
+    def rotation_vectors(self, qpos) -> np.ndarray:
+        """The joint rotation vectors (n, 3) of qpos continued from the last evaluation (:meth:`reset`)."""
+        q = np.asarray(qpos, dtype=float)
+        if self.joints == "ball":
+            phi = np.array([rotation_vector(q[a:a + 4]) for a in self.qposadr])
+        else:
+            phi = np.concatenate([phi_of_cardan(q[a:a + 3]) for a in self.qposadr])
+        self.phi = unwrap_rotation_vector(phi, self.phi)
+        return self.phi.copy()
 
     def torque(self, qpos) -> np.ndarray:
-        """The PRB spring force on MuJoCo's dofs (nv,): −J_r⁻ᵀK(φ − φ0) (ball) or −(∂φ/∂q)ᵀK(φ − φ0) (hinges)."""
+        """The PRB spring force on MuJoCo's dofs (nv,): −J_r⁻ᵀK(φ − φ0) (ball) or −(∂φ/∂q)ᵀK(φ − φ0) (hinges),
+        φ continued past π from the last evaluation (:meth:`reset`)."""
         out = np.zeros(self.nv)
+        continued = self.rotation_vectors(qpos)
         for i, (qa, va) in enumerate(zip(self.qposadr, self.dofadr)):
+            phi = continued[i]
             if self.joints == "ball":
-                phi = rotation_vector(qpos[qa:qa + 4])
                 out[va:va + 3] = -np.linalg.solve(right_jacobian(phi).T, self.stiffness[i] * (phi - self.phi0[i]))
             else:
                 q = np.asarray(qpos[qa:qa + 3], dtype=float)
-                phi = phi_of_cardan(q)[0]
                 out[va:va + 3] = -phi_cardan_derivative(q, phi).T @ (self.stiffness[i] * (phi - self.phi0[i]))
         return out
 

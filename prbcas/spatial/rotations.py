@@ -76,21 +76,84 @@ def exp_so3(phi):
     return ca.DM.eye(3) + a * P + b * ca.mtimes(P, P)
 
 
-def log_so3(R: np.ndarray) -> np.ndarray:
-    """Rotation vectors φ with exp(φ̂) = R for rotation matrices (..., 3, 3), |φ| < π (NumPy).
+def principal_log(R: np.ndarray) -> np.ndarray:
+    """Rotation vectors φ, |φ| ≤ π, with exp(φ̂) = R for rotation matrices (..., 3, 3) (NumPy).
 
     Computed through the quaternion of R (Shepperd's branch choice), which is well conditioned for
-    every angle below π; the angle π itself has two opposite answers and is refused.
+    every angle; at the angle π either of the two opposite answers may come back.
     """
-    R = np.asarray(R, dtype=float)
-    q = matrix_to_quat(R)
+    q = matrix_to_quat(np.asarray(R, dtype=float))
     q = np.where(q[..., :1] < 0, -q, q)  # scalar part >= 0: the angle lies in [0, π]
     s = np.linalg.norm(q[..., 1:], axis=-1)
     angle = 2.0 * np.arctan2(s, q[..., 0])
-    if np.any(angle > np.pi - 1e-9):
-        raise ValueError("a relative rotation reaches 180°: its rotation vector is ambiguous (use more joints)")
     factor = np.where(s > 1e-12, angle / np.where(s > 1e-12, s, 1.0), 2.0 / np.maximum(q[..., 0], 1e-300))
     return q[..., 1:] * factor[..., None]
+
+
+def log_so3(R: np.ndarray, reference=None) -> np.ndarray:
+    """Rotation vectors φ with exp(φ̂) = R for rotation matrices (..., 3, 3) (NumPy).
+
+    Without ``reference``: the principal branch |φ| < π; the angle π itself has two opposite answers
+    and is refused. With ``reference`` (..., 3): the branch nearest it (:func:`unwrap_rotation_vector`),
+    any angle, π included.
+    """
+    phi = principal_log(R)
+    if reference is not None:
+        return unwrap_rotation_vector(phi, reference)
+    if np.any(np.linalg.norm(phi, axis=-1) > np.pi - 1e-9):
+        raise ValueError("a relative rotation reaches 180°: its rotation vector is ambiguous (use more joints)")
+    return phi
+
+
+def unwrap_rotation_vector(phi, reference) -> np.ndarray:
+    """The rotation vector of the rotation exp(φ̂) nearest ``reference`` (both (..., 3)).
+
+    The rotation vectors of one rotation θa (θ = |φ|, a its unit axis) are (θ + 2πk)a, k integer; the
+    nearest to a reference r has θ + 2πk nearest a·r, k = round((a·r − θ)/2π). Continuing an angle
+    past π along a path (a load path, or along the member) is this with r the previous value: the
+    rotation vector then stays continuous, as the planar joint angle does. For θ = 0 the axis is
+    taken along r.
+    """
+    phi, ref = np.broadcast_arrays(np.asarray(phi, dtype=float), np.asarray(reference, dtype=float))
+    theta = np.linalg.norm(phi, axis=-1, keepdims=True)
+    rnorm = np.linalg.norm(ref, axis=-1, keepdims=True)
+    axis = np.where(theta > 0, phi / np.where(theta > 0, theta, 1.0),
+                    ref / np.where(rnorm > 0, rnorm, 1.0))
+    k = np.round((np.sum(axis * ref, axis=-1, keepdims=True) - theta) / (2 * np.pi))
+    return (theta + 2 * np.pi * k) * axis
+
+
+def continued_log(G: np.ndarray) -> np.ndarray:
+    """The rotation vector continued along a path of rotations G (..., m, 3, 3), G_0 within π of I.
+
+    ψ_0 = log(G_0) (principal) and ψ_j the rotation vector of G_j nearest ψ_{j−1}
+    (:func:`unwrap_rotation_vector`); returns ψ_{m−1} (..., 3). Right while consecutive rotations
+    differ little (the caller checks the path's steps, :func:`rotation_angle`).
+    """
+    G = np.asarray(G, dtype=float)
+    psi = principal_log(G[..., 0, :, :])
+    for j in range(1, G.shape[-3]):
+        psi = unwrap_rotation_vector(principal_log(G[..., j, :, :]), psi)
+    return psi
+
+
+def rotation_angle(R: np.ndarray) -> np.ndarray:
+    """The angle in [0, π] of rotation matrices (..., 3, 3)."""
+    return np.linalg.norm(principal_log(R), axis=-1)
+
+
+def exp_np(phi: np.ndarray) -> np.ndarray:
+    """Rodrigues' formula exp(φ̂) for NumPy rotation vectors (..., 3) → (..., 3, 3)."""
+    phi = np.asarray(phi, dtype=float)
+    t2 = np.sum(phi * phi, axis=-1)[..., None, None]
+    t = np.sqrt(t2)
+    small = t2 < 1e-8
+    a = np.where(small, 1 - t2 / 6, np.sin(t) / np.where(small, 1.0, t))
+    b = np.where(small, 0.5 - t2 / 24, (1 - np.cos(t)) / np.where(small, 1.0, t2))
+    P = np.zeros(phi.shape[:-1] + (3, 3))
+    P[..., 0, 1], P[..., 0, 2], P[..., 1, 2] = -phi[..., 2], phi[..., 1], -phi[..., 0]
+    P[..., 1, 0], P[..., 2, 0], P[..., 2, 1] = phi[..., 2], -phi[..., 1], phi[..., 0]
+    return np.eye(3) + a * P + b * P @ P
 
 
 def matrix_to_quat(R: np.ndarray) -> np.ndarray:
