@@ -11,8 +11,10 @@ coordinates q = [φ_1; …; φ_n] (3n, rotation vectors, :mod:`prbcas.spatial.ch
 ``sprb_cartesian_compliance``  q[3n] → J K⁻¹ Jᵀ [6×6] (the springs' compliance seen at the tip)
 
 written as ``<name>.casadi`` (``casadi.Function.load``) and as C in ``spatial_prb_model.c`` with
-``spatial_prb_model.h`` (CasADi's calling convention). :func:`write_spatial_model` /
-:func:`read_spatial_model` write and read the JSON model file (:meth:`SpatialPRBModel.to_dict`).
+``spatial_prb_model.h`` (CasADi's calling convention). They are built as loops over the links
+(:mod:`prbcas.spatial.chain_loops`), so the files and the C compile time grow linearly in n.
+:func:`write_spatial_model` / :func:`read_spatial_model` write and read the JSON
+model file (:meth:`SpatialPRBModel.to_dict`).
 """
 
 from __future__ import annotations
@@ -28,7 +30,8 @@ from ..core.limits import MAX_DOF
 from ..io.export import commit_functions, read_model_document, write_json
 from ..io.kinds import ModelKind
 from ..planar.chain.model_data import check_stiffness_range, finite_real
-from .chain import SpatialPRBModel, spatial_chain_functions
+from .chain import SpatialPRBModel
+from .chain_loops import spatial_chain_loops
 
 #: Keys of :meth:`SpatialPRBModel.to_dict`.
 DICT_KEYS = ("kind", "lengths", "stiffness", "phi0", "tip_offset", "info")
@@ -44,10 +47,10 @@ def exported_functions(model: SpatialPRBModel) -> dict:
     """The model's CasADi Functions of q (and w) alone, parameters embedded (keys :data:`FUNCTION_NAMES`)."""
     if not isinstance(model, SpatialPRBModel):
         raise ValueError(f"model must be a SpatialPRBModel, got {type(model).__name__}")
-    fns = spatial_chain_functions(model.dof)
+    fns = spatial_chain_loops(model.dof)  # loops over links: C code and compile time O(n)
     par = ca.DM(model.parameters)
-    q = ca.SX.sym("q", model.n_coordinates)
-    w = ca.SX.sym("w", 6)
+    q = ca.MX.sym("q", model.n_coordinates)
+    w = ca.MX.sym("w", 6)
     J = fns["jacobian"](q, par)
     k_inv = ca.diag(ca.DM(1.0 / model.stiffness.ravel()))
     return {
