@@ -69,9 +69,9 @@ def check_lengths(lengths, n: int, S: float) -> np.ndarray:
 
 #: Sub-steps per rod interval of the path along which joint coordinates are continued; doubled
 #: (up to :data:`MAX_PATH_STEPS`) until no step turns the frame by more than :data:`PATH_STEP_ANGLE`.
-PATH_STEPS, MAX_PATH_STEPS, PATH_STEP_ANGLE = 8, 4096, np.pi / 8
+PATH_STEPS, MAX_PATH_STEPS, PATH_STEP_ANGLE = 4, 4096, np.pi / 8
 #: Sub-steps of the (smallest, below π) rotation between a mid-span material frame and its segment frame.
-CHORD_STEPS = 8
+CHORD_STEPS = 4
 
 
 def chain_configuration(sol, lengths: np.ndarray, S: float):

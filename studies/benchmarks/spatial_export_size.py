@@ -7,7 +7,9 @@ stiffness, no-load rotations of the 27 mm arc) is exported as :mod:`prbcas.spati
 
 * the time to build the Functions and to generate the C code (s),
 * the size of ``spatial_prb_model.c`` (kB) and of each ``sprb_*.casadi`` file (kB),
-* the wall time of ``gcc -O2 -c spatial_prb_model.c`` (s; skipped past ``--compile-timeout``).
+* the wall time of ``gcc -O2 -c spatial_prb_model.c`` (s; skipped past ``--compile-timeout``),
+* the time per call of each compiled Function (µs): the object linked into a small C program that calls
+  it in a loop (q perturbed each call, a result summed so nothing is optimised away; clock_gettime).
 
 The machine is shared (2 cores, other jobs running): treat times as indicative; sizes are exact.
 
@@ -29,6 +31,43 @@ from studies import _common as C
 from studies.benchmarks import _bench
 
 NAME = "spatial_export_size"
+CALLS = 100_000
+
+HARNESS = r"""
+#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+#include "spatial_prb_model.h"
+#define NQ (3 * %(n)d)
+typedef int (*fn_t)(const casadi_real**, casadi_real**, casadi_int*, casadi_real*, int);
+typedef int (*work_t)(casadi_int*, casadi_int*, casadi_int*, casadi_int*);
+static void run(const char* name, fn_t f, work_t wk, long calls) {
+  casadi_int na, nr, ni, nw;
+  wk(&na, &nr, &ni, &nw);
+  const casadi_real** arg = malloc(sizeof(casadi_real*) * (na + 2));
+  casadi_real** res = malloc(sizeof(casadi_real*) * (nr + 1));
+  casadi_int* iw = malloc(sizeof(casadi_int) * (ni + 1));
+  casadi_real* w = malloc(sizeof(casadi_real) * (nw + 1));
+  static casadi_real q[NQ], wr[6] = {0.1, 0.2, 0.3, 0.01, 0.02, 0.03}, out[6 * NQ + 36];
+  for (int k = 0; k < NQ; ++k) q[k] = 0.03 * (k + 1);
+  arg[0] = q; arg[1] = wr; res[0] = out;
+  double sum = 0.0;
+  struct timespec t0, t1;
+  clock_gettime(CLOCK_MONOTONIC, &t0);
+  for (long c = 0; c < calls; ++c) { q[c %% NQ] += 1e-9; f(arg, res, iw, w, 0); sum += out[c %% 12]; }
+  clock_gettime(CLOCK_MONOTONIC, &t1);
+  printf("%%s %%.6f\n", name, ((t1.tv_sec - t0.tv_sec) * 1e9 + (t1.tv_nsec - t0.tv_nsec)) / calls / 1e3);
+  fprintf(stderr, "checksum %%g\n", sum);
+}
+int main(void) {
+  run("sprb_fk", sprb_fk, sprb_fk_work, %(calls)d);
+  run("sprb_jacobian", sprb_jacobian, sprb_jacobian_work, %(calls)d);
+  run("sprb_equilibrium_residual", sprb_equilibrium_residual, sprb_equilibrium_residual_work, %(calls)d);
+  run("sprb_cartesian_compliance", sprb_cartesian_compliance, sprb_cartesian_compliance_work, %(calls)d);
+  return 0;
+}
+"""
 DOFS, QUICK_DOFS = (3, 10, 30), (3, 10)
 
 
@@ -78,6 +117,12 @@ def measure(n: int, work: Path, cc: str | None, timeout: float) -> dict:
             row["gcc_O2_s"] = time.perf_counter() - t3
         except subprocess.TimeoutExpired:
             row["gcc_note"] = f"over {timeout:g} s (stopped)"
+            return row
+        (out / "harness.c").write_text(HARNESS % {"n": n, "calls": CALLS})
+        subprocess.run([cc, "-O2", "-std=c99", "-o", "harness", "harness.c", f"{C_NAME}.o", "-lm"], cwd=out, check=True,
+                       capture_output=True)
+        lines = subprocess.run([str(out / "harness")], capture_output=True, text=True, check=True).stdout.split("\n")
+        row["call_us"] = {name: float(v) for name, v in (line.split() for line in lines if line.strip())}
     return row
 
 
@@ -91,9 +136,12 @@ def main(argv=None) -> None:
     cc = shutil.which("gcc") or shutil.which("cc")
     with tempfile.TemporaryDirectory(prefix="prbcas-export-size-") as tmp:
         rows = [measure(n, Path(tmp), cc, args.compile_timeout) for n in dofs]
-    columns = ["n", "build (s)", "codegen (s)", "C (kB)", "largest .casadi (kB)", "gcc -O2 (s)"]
+    columns = ["n", "build (s)", "codegen (s)", "C (kB)", "largest .casadi (kB)", "gcc -O2 (s)", "fk (µs)",
+               "jacobian (µs)", "residual (µs)", "compliance (µs)"]
+    calls = ("sprb_fk", "sprb_jacobian", "sprb_equilibrium_residual", "sprb_cartesian_compliance")
     table = _bench.table(columns, [[r["dof"], r["build_s"], r["codegen_s"], r["c_kB"], max(r["casadi_kB"].values()),
-                                    r["gcc_O2_s"] if r["gcc_O2_s"] is not None else r["gcc_note"]] for r in rows])
+                                    r["gcc_O2_s"] if r["gcc_O2_s"] is not None else r["gcc_note"],
+                                    *(r.get("call_us", {}).get(c, "-") for c in calls)] for r in rows])
     md = f"# Spatial export size and compile time\n\n{table}\nCompiler: {cc}.\n"
     _bench.write(res_dir, NAME, {"rows": rows, "machine": _bench.machine(), "compiler": cc}, md)
 

@@ -96,21 +96,37 @@ def test_unwrap_picks_the_branch_nearest_the_reference():
     assert np.allclose(unwrap_rotation_vector(np.zeros(3), 6.0 * axis), 2 * np.pi * axis)
 
 
-def test_mujoco_springs_hold_a_joint_past_pi_at_the_prb_equilibrium():
+def test_helix_joints_past_pi_turn_by_the_arc_of_their_segments():
+    """An unloaded helix (constant body curvature u0) turns by exp(l û0) between the mid frames of two
+    segments of length l, and every segment meets its chord alike, so an interior joint's rotation is
+    that turn conjugated: its continued angle is l|u0| = 3.70 rad (past π; the principal branch would
+    give 2π − 3.70). Tolerance: the continuum frames' discretisation error (~1e-9 here)."""
+    u0, l = np.array([0.02, 0.03, 0.05]), 60.0
+    rod = Rod(3 * l, 1e3, 800.0, curvature=tuple(u0))
+    sol = prbcas.spatial.solve_rods(rod, SpatialLoadSet(np.zeros((1, 6))))
+    phi, _ = chain_configuration(sol.unloaded, np.full(3, l), 3 * l)
+    angle = l * np.linalg.norm(u0)
+    assert angle > np.pi
+    assert np.abs(np.linalg.norm(phi[1:], axis=1) - angle).max() <= 1e-7
+    assert np.abs(phi[1] - phi[2]).max() <= 1e-7
+
+
+@pytest.mark.parametrize("joints", ["ball", "hinge"])
+def test_mujoco_springs_hold_a_joint_past_pi_at_the_prb_equilibrium(joints):
     """MJCF export: along prbcas's load path the joint passes π; MuJoCo's passive force + the SpatialSprings
     correction balances the tip wrench (1e-9 relative) at every step; the principal branch does not."""
     mujoco = pytest.importorskip("mujoco", reason="mujoco is not installed (pip install '.[robotics]')")
-    from prbcas.spatial.mjcf import SpatialSprings, qpos_of
+    from prbcas.spatial.mjcf import SpatialSprings, phi_of, qpos_of
 
     _, spatial = in_plane_pair()
-    m = mujoco.MjModel.from_xml_string(prbcas.to_mjcf(spatial))
+    m = mujoco.MjModel.from_xml_string(prbcas.to_mjcf(spatial, spatial_joints=joints))
     d = mujoco.MjData(m)
     springs = SpatialSprings(m)
     sid = m.site("tip").id
     w = SpatialLoadSet.from_planar(np.array([[0.0, 0.0, 12.0]])).wrenches[0]
 
     def net(phi, wrench):
-        d.qpos[:], d.qvel[:], d.qfrc_applied[:] = qpos_of(phi), 0.0, 0.0
+        d.qpos[:], d.qvel[:], d.qfrc_applied[:] = qpos_of(phi, joints), 0.0, 0.0
         mujoco.mj_forward(m, d)
         mujoco.mj_applyFT(m, d, wrench[:3], wrench[3:], d.site_xpos[sid].copy(), int(m.site_bodyid[sid]),
                           d.qfrc_applied)
@@ -124,5 +140,7 @@ def test_mujoco_springs_hold_a_joint_past_pi_at_the_prb_equilibrium():
         guess = eq.phi
         assert net(eq.phi, lam * w) <= 1e-9
     assert eq.phi[1, 1] > np.pi + 0.2
+    assert np.abs(phi_of(qpos_of(eq.phi, joints), joints, reference=spatial.phi0) - eq.phi).max() <= 1e-12
+    assert np.linalg.norm(phi_of(qpos_of(eq.phi, joints), joints)[1]) <= np.pi  # without a reference: principal
     springs.reset(np.zeros_like(spatial.phi0))  # continued from 0: the principal branch, the wrong spring
     assert net(eq.phi, w) > 1e-2
