@@ -106,7 +106,7 @@ def continued_configuration(sol, lengths: np.ndarray, S: float):
         arcs = nodes[:-1, None] + (nodes[1:] - nodes[:-1])[:, None] * t  # (n + 1, steps + 1)
         R = sol.frames(arcs.ravel()).reshape(frames.shape[:-3] + arcs.shape + (3, 3))
         turn = rotation_angle(np.swapaxes(R[..., :-1, :, :], -1, -2) @ R[..., 1:, :, :])
-        if turn.max(initial=0.0) <= PATH_STEP_ANGLE:
+        if np.nan_to_num(turn, nan=0.0).max(initial=0.0) <= PATH_STEP_ANGLE:  # NaN rows: failed solves
             break
         if steps >= MAX_PATH_STEPS:
             raise ValueError("the rod's frame turns too fast between the joints to continue the joint rotations")
