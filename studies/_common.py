@@ -15,6 +15,14 @@ Every file goes through :mod:`prbcas.io.files` (a temporary file in the target f
 rename): never half-written, and with the mode the user's umask gives a new file (0o666 & ~umask).
 Figures are rendered in memory and written the same way (:func:`save_figure`).
 
+A text result (table, JSON, XML) whose file already holds the same text with every number equal to
+within :data:`RESULT_RTOL` (relative) or :data:`RESULT_ATOL` (absolute) is left alone
+(:func:`same_result`): digits below the methods' accuracy (the continuum solve accepts a relative
+residual of 1e-9, ``SolveOptions.residual_tol``) differ in the last bits from machine to machine
+and BLAS to BLAS, and a rerun must not rewrite a committed table for them. Timings are kept out of
+the result files: :func:`write_json` drops the keys of :data:`TIMING_KEYS` (``timing_s``), and
+:func:`finish` prints them instead.
+
 Command line
 ------------
 ``python -m studies.NAME [--quick] [--out DIR]`` from the checkout root; ``--help`` prints the
@@ -32,6 +40,7 @@ from __future__ import annotations
 import argparse
 import io
 import os
+import re
 import sys
 import time
 from contextlib import contextmanager
@@ -76,19 +85,78 @@ def atomic_write_bytes(path, data: bytes) -> Path:
     return write(path, data)
 
 
+#: Two numbers of a result file are the same result when they differ by at most RESULT_RTOL of the
+#: larger magnitude: the continuum solve's acceptance test (``SolveOptions.residual_tol`` = 1e-9)
+#: resolves no more, and the last-bit differences between machines are ~1e-15 relative.
+RESULT_RTOL = 1e-9
+#: ... or by at most RESULT_ATOL: numbers that are zero up to round-off (residuals, gaps; the Newton
+#: and IPOPT stopping tests are at 1e-12 and below).
+RESULT_ATOL = 1e-12
+#: Keys of a study's summary that hold wall times: printed, never written to a result file.
+TIMING_KEYS = frozenset({"timing_s"})
+#: A number as the writers print it (integer, decimal, exponent); used to split a text into numbers
+#: and the text between them.
+_NUMBER = re.compile(r"([-+]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?)")
+
+
+def _same_number(a: str, b: str) -> bool:
+    """Two printed numbers are one result: integers exactly equal, others within the tolerances."""
+    if a == b:
+        return True
+    if not any(c in a + b for c in ".eE"):  # counts, indices, seeds: exact
+        return int(a) == int(b)
+    x, y = float(a), float(b)
+    return abs(x - y) <= max(RESULT_RTOL * max(abs(x), abs(y)), RESULT_ATOL)
+
+
+def same_result(old: str, new: str) -> bool:
+    """True when two texts of a result file are the same result.
+
+    The texts must agree character for character outside their numbers, have the same numbers in
+    the same places, and each pair of numbers must agree: integers exactly, decimals to within
+    :data:`RESULT_RTOL` relative or :data:`RESULT_ATOL` absolute.
+    """
+    if old == new:
+        return True
+    a, b = _NUMBER.split(old), _NUMBER.split(new)
+    if len(a) != len(b) or a[0::2] != b[0::2]:
+        return False
+    return all(_same_number(x, y) for x, y in zip(a[1::2], b[1::2]))
+
+
 def atomic_write_text(path, text: str) -> Path:
-    """Write UTF-8 ``text`` to ``path`` atomically (:func:`prbcas.io.files.atomic_write_text`; umask mode)."""
+    """Write UTF-8 ``text`` to ``path`` atomically (:func:`prbcas.io.files.atomic_write_text`; umask mode),
+    unless the file already holds the same result (:func:`same_result`): then it is left alone, byte
+    for byte, so that a rerun on another machine does not rewrite a committed table for last-bit
+    differences."""
     from prbcas.io.files import atomic_write_text as write
 
+    path = Path(path)
+    try:
+        if path.is_file() and path.stat().st_size <= 4 * len(text.encode()) + 4096:
+            if same_result(path.read_text(encoding="utf-8"), text):
+                return path
+    except (OSError, UnicodeDecodeError):
+        pass  # unreadable: write it anew
     return write(path, text)
 
 
-def write_json(path, data) -> Path:
-    """Write ``data`` as canonical JSON (:func:`prbcas.io.export.write_json`: sorted keys, two-space
-    indent, UTF-8; NumPy scalars and arrays as numbers and lists, non-finite floats as null)."""
-    from prbcas.io.export import write_json as write
+def split_timings(data):
+    """(``data`` without its :data:`TIMING_KEYS`, dict of the timings removed); non-dicts unchanged."""
+    if not isinstance(data, dict):
+        return data, {}
+    return ({k: v for k, v in data.items() if k not in TIMING_KEYS},
+            {k: v for k, v in data.items() if k in TIMING_KEYS})
 
-    return write(path, data)
+
+def write_json(path, data) -> Path:
+    """Write ``data`` as canonical JSON (:func:`prbcas.io.export.dumps`: sorted keys, two-space indent,
+    UTF-8; NumPy scalars and arrays as numbers and lists, non-finite floats as null) with
+    :func:`atomic_write_text` (left alone when it holds the same result). Top-level keys of
+    :data:`TIMING_KEYS` (wall times) are not written."""
+    from prbcas.io.export import dumps
+
+    return atomic_write_text(path, dumps(split_timings(data)[0]))
 
 
 def save_figure(fig, path, **savefig_kw) -> Path:
@@ -176,9 +244,14 @@ def say(progress: bool, msg: str) -> None:
 
 
 def finish(res_dir, name: str, summary: dict, progress: bool, msg: str) -> dict:
-    """Write a study's ``summary`` to ``res_dir/name.json``, print ``msg`` and return the summary."""
+    """Write a study's ``summary`` to ``res_dir/name.json`` (without its timings, :func:`write_json`),
+    print ``msg`` and the timings, and return the summary (timings included)."""
     write_json(Path(res_dir) / f"{name}.json", summary)
     say(progress, msg)
+    for key, value in split_timings(summary)[1].items():
+        if isinstance(value, dict) and value:
+            say(progress, f"[{name}] {key} (machine-dependent, not stored): "
+                + ", ".join(f"{k} {float(v):.2f}" for k, v in sorted(value.items())))
     return summary
 
 
