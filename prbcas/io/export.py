@@ -45,6 +45,7 @@ from ..planar.export import (  # the planar chain's names, importable from here 
     model_document,
 )
 from ..planar.export import KIND as PLANAR
+from . import c_solve
 from .files import (
     InputFileError,
     atomic_write_bytes,
@@ -164,12 +165,20 @@ def read_model(path):
 
 
 # -- CasADi Functions as .casadi files and C code ----------------------------------------------------
-def generated_c(fns: dict, c_name: str, preamble: str) -> tuple[bytes, bytes]:
+def generated_c(fns: dict, c_name: str, preamble: str, solve=None) -> tuple[bytes, bytes]:
     """``{c_name}.c`` (after ``preamble``) and ``{c_name}.h`` of Functions ``fns``, checked to be complete.
 
     CasADi does not report a failed write, so the files are checked to contain the whole generated
-    body and CasADi's closing lines.
+    body and CasADi's closing lines. With ``solve`` (a :class:`prbcas.io.c_solve.CSolve`) the header
+    starts with the model's size macros (``PRB_MODEL_DOF``, ``PRB_MODEL_N_WRENCH``, ...) and the C
+    file has the Newton solve of the equilibrium and the Jacobian it needs
+    (:mod:`prbcas.io.c_solve`). Parameters CasADi's functions leave unused are marked ``(void)`` so
+    that the file compiles with ``gcc -Wall -Wextra`` without a warning
+    (:func:`~prbcas.io.c_solve.mark_unused_parameters`).
     """
+    fns = dict(fns)
+    if solve is not None:
+        fns.update(c_solve.solve_functions(solve, fns))
     cg = ca.CodeGenerator(f"{c_name}.c", {"with_header": True})
     for f in fns.values():
         cg.add(f)
@@ -187,6 +196,12 @@ def generated_c(fns: dict, c_name: str, preamble: str) -> tuple[bytes, bytes]:
     if body not in c_text or not c_text.endswith(trailer) or not h_text.endswith(trailer):
         raise OSError(errno.EIO, f"the C code generated in {tempfile.gettempdir()} is incomplete (disk full or "
                                  "file-size limit?)")
+    c_text = c_solve.mark_unused_parameters(c_text)
+    if solve is not None:
+        close = "#ifdef __cplusplus\n" + trailer
+        macros = c_solve.header_macros(solve, fns)  # in both files: the C file does not include the header
+        c_text = macros + c_text[: -len(close)] + c_solve.solve_source(solve, fns) + "\n" + close
+        h_text = macros + h_text[: -len(close)] + c_solve.header_declaration(solve) + "\n" + close
     return (preamble + c_text).encode(), h_text.encode()
 
 
@@ -246,15 +261,23 @@ def export_model(model, out_dir, extra_files: dict | None = None) -> dict:
     Notes
     -----
     The ``.casadi`` files are versioned by CasADi and load with the same minor version. The C file
-    needs only ``<math.h>``: compile it with ``cc -O2 -c prb_model.c`` (link with ``-lm``).
+    needs only ``<math.h>``: compile it with ``cc -O2 -c prb_model.c`` (link with ``-lm``); it
+    compiles without a warning under ``gcc -Wall -Wextra``. Its header has the model's sizes as
+    macros (``PRB_MODEL_DOF``, ``PRB_MODEL_N_WRENCH``, ...) and ``prb_equilibrium_solve``, the
+    forward statics w → φ in C (:mod:`prbcas.io.c_solve`)::
+
+        casadi_real w[PRB_MODEL_N_WRENCH] = {fx, fy, m}, phi[PRB_MODEL_DOF] = PRB_MODEL_Q0;
+        casadi_real work[PRB_MODEL_SOLVE_SZ_W];
+        int iterations, status = prb_equilibrium_solve(w, phi, work, &iterations);  /* 0: converged */
     """
     kind = kind_of_model(model, PLANAR)
     fns = kind.exported_functions(model)
-    return commit_functions(out_dir, fns, kind.c_name, kind.c_preamble(model, list(fns)), extra_files)
+    solve = kind.c_solve(model) if kind.c_solve is not None else None
+    return commit_functions(out_dir, fns, kind.c_name, kind.c_preamble(model, list(fns)), extra_files, solve=solve)
 
 
 def commit_functions(out_dir, fns: dict, c_name: str, preamble: str, extra_files: dict | None = None,
-                     remove=()) -> dict:
+                     remove=(), solve=None) -> dict:
     """Export CasADi Functions as ``.casadi`` files and one C file with header, all files or none.
 
     The common writer of every model export (:func:`export_model`): the destination is checked first,
@@ -262,7 +285,9 @@ def commit_functions(out_dir, fns: dict, c_name: str, preamble: str, extra_files
     one :func:`prbcas.io.files.commit_files` swap in which each ``.casadi`` file is reloaded and
     evaluated (:func:`reload_check`). ``extra_files`` (name → text or bytes) join the same swap.
     Every file of an earlier export that this one does not write (:func:`stale_export_files`), and
-    ``remove``, are deleted in it: the folder then holds this export's files alone.
+    ``remove``, are deleted in it: the folder then holds this export's files alone. ``solve`` (a
+    :class:`prbcas.io.c_solve.CSolve`) adds the size macros and the C equilibrium solve
+    (:func:`generated_c`).
 
     Returns
     -------
@@ -271,7 +296,7 @@ def commit_functions(out_dir, fns: dict, c_name: str, preamble: str, extra_files
     """
     names = [f"{name}.casadi" for name in fns] + [f"{c_name}.c", f"{c_name}.h"] + list(extra_files or {})
     check_output_dir(out_dir, names)
-    c_bytes, h_bytes = generated_c(fns, c_name, preamble)
+    c_bytes, h_bytes = generated_c(fns, c_name, preamble, solve)
     files = {f"{name}.casadi": f.save for name, f in fns.items()}
     files[f"{c_name}.c"], files[f"{c_name}.h"] = c_bytes, h_bytes
     for name, text in (extra_files or {}).items():  # e.g. MJCF/URDF texts

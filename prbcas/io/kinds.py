@@ -41,6 +41,9 @@ class ModelKind:
         ``(model, **extra) → dict``, the JSON model document with provenance ``extra``.
     from_document : callable
         ``dict → model``; raises ValueError or TypeError saying what is wrong.
+    c_solve : callable or None
+        ``model → prbcas.io.c_solve.CSolve``: the header's size macros and the C Newton solve of the
+        equilibrium (``<prefix>_equilibrium_solve``); None for a kind whose C code has neither.
     """
 
     model_type: type
@@ -51,6 +54,7 @@ class ModelKind:
     c_preamble: Callable
     document: Callable
     from_document: Callable
+    c_solve: Callable | None = None
 
 
 #: The registered kinds other than the planar default, by model type.

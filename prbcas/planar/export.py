@@ -13,7 +13,13 @@ Each is built from :func:`prbcas.planar.chain.symbolic.chain_functions` by calli
 with ``par`` fixed to :attr:`PRBModel.parameters` (never by hand-differentiating). They are written,
 as ``.casadi`` files and as C in ``prb_model.c`` / ``prb_model.h``, by the export shared with the
 spatial chain (:func:`prbcas.io.export.export_model`), which this module describes the planar chain
-to (:data:`KIND`). The JSON model file is the dictionary of :meth:`PRBModel.to_dict` plus provenance
+to (:data:`KIND`). The C files also have the forward statics w → φ, ``prb_equilibrium_solve``
+(Newton on Eq. 9 with the generated ``prb_equilibrium_jacobian`` ∂r/∂φ, :mod:`prbcas.io.c_solve`),
+and the header the model's sizes as macros (:func:`c_solve`): ``PRB_MODEL_DOF`` (n),
+``PRB_MODEL_N_Q`` (n), ``PRB_MODEL_N_WRENCH`` (3), ``PRB_MODEL_N_TIP`` (3), ``PRB_MODEL_N_PARAMETERS``
+(3n + 2, the numbers embedded), ``PRB_MODEL_Q0`` (φ0 as an initialiser list), and the solve's
+``PRB_MODEL_NEWTON_TOL``, ``PRB_MODEL_NEWTON_MAX_ITER``, ``PRB_MODEL_SOLVE_SZ_W``. The JSON model
+file is the dictionary of :meth:`PRBModel.to_dict` plus provenance
 (:func:`model_document`), read back by :func:`model_from_document`.
 """
 
@@ -22,6 +28,7 @@ from __future__ import annotations
 import casadi as ca
 
 from ..core.limits import MAX_DOF
+from ..io.c_solve import CSolve
 from ..io.kinds import ModelKind
 from .chain import PRBModel, chain_functions
 from .chain.observability import SINGULAR_RCOND, rcond_symbolic
@@ -111,7 +118,10 @@ def c_preamble(model: PRBModel, names) -> str:
         "prb_cartesian_stiffness": "phi[n] -> (J K^-1 J^T)^-1 [3*3], column-major; all NaN where singular",
     }
     lines += [f" *   {name}: {sigs[name]}" for name in names]
-    lines.append(" */")
+    lines += [" *   prb_equilibrium_jacobian: phi[n], w[3] -> d(residual)/d(phi) [n*n], column-major",
+              " * and prb_equilibrium_solve(w, phi, work, &iterations): Newton for the residual's root phi at",
+              " * wrench w, from phi on entry (PRB_MODEL_Q0 = phi0, or the last solution); see prb_model.h.",
+              " */"]
     return "\n".join(lines) + "\n"
 
 
@@ -152,6 +162,12 @@ def model_from_document(data) -> PRBModel:
     return model
 
 
+def c_solve(model: PRBModel) -> CSolve:
+    """The header's macros and the C equilibrium solve of ``model`` (:mod:`prbcas.io.c_solve`)."""
+    return CSolve("prb", "PRB_MODEL", "prb_equilibrium_residual", tuple(model.phi0), float(model.stiffness.max()),
+                  {"DOF": model.dof, "N_TIP": 3, "N_PARAMETERS": len(model.parameters)})
+
+
 #: The planar chain as the io dispatch sees it (the default kind).
 KIND = ModelKind(PRBModel, None, FUNCTION_NAMES, exported_functions, C_NAME, c_preamble, model_document,
-                 model_from_document)
+                 model_from_document, c_solve)

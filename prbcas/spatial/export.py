@@ -11,7 +11,12 @@ coordinates q = [φ_1; …; φ_n] (3n, rotation vectors, :mod:`prbcas.spatial.ch
 ``sprb_cartesian_compliance``  q[3n] → J K⁻¹ Jᵀ [6×6] (the springs' compliance seen at the tip)
 
 written as ``<name>.casadi`` (``casadi.Function.load``) and as C in ``spatial_prb_model.c`` with
-``spatial_prb_model.h`` (CasADi's calling convention). :func:`write_spatial_model` /
+``spatial_prb_model.h`` (CasADi's calling convention). The C files also have the forward statics
+w → q, ``sprb_equilibrium_solve`` (Newton on the residual with the generated
+``sprb_equilibrium_jacobian`` ∂r/∂q, :mod:`prbcas.io.c_solve`), and the header the sizes as macros
+(:func:`c_solve`): ``SPRB_MODEL_DOF`` (n), ``SPRB_MODEL_N_Q`` (3n), ``SPRB_MODEL_N_WRENCH`` (6),
+``SPRB_MODEL_N_POSE`` (12), ``SPRB_MODEL_N_PARAMETERS`` (7n + 3), ``SPRB_MODEL_Q0`` and the solve's
+``SPRB_MODEL_NEWTON_TOL``, ``SPRB_MODEL_NEWTON_MAX_ITER``, ``SPRB_MODEL_SOLVE_SZ_W``. :func:`write_spatial_model` /
 :func:`read_spatial_model` write and read the JSON model file (:meth:`SpatialPRBModel.to_dict`).
 """
 
@@ -25,6 +30,7 @@ import casadi as ca
 import numpy as np
 
 from ..core.limits import MAX_DOF
+from ..io.c_solve import CSolve
 from ..io.export import commit_functions, read_model_document, write_json
 from ..io.kinds import ModelKind
 from ..planar.chain.model_data import check_stiffness_range, finite_real
@@ -70,6 +76,9 @@ def c_preamble(model: SpatialPRBModel, names=FUNCTION_NAMES) -> str:
         " *   sprb_jacobian: q[3n] -> J[6*3n], column-major; rows: dp (3), angular velocity (3), base frame",
         " *   sprb_equilibrium_residual: q[3n], w[6] = [F; M] -> K(q - q0) - J^T w [3n]",
         " *   sprb_cartesian_compliance: q[3n] -> J K^-1 J^T [6*6], column-major",
+        " *   sprb_equilibrium_jacobian: q[3n], w[6] -> d(residual)/dq [3n*3n], column-major",
+        " *   sprb_equilibrium_solve(w, q, work, &iterations): Newton for the residual's root q at wrench w,",
+        " *     from q on entry (SPRB_MODEL_Q0 = q0, or the last solution); see spatial_prb_model.h.",
         " * Calling convention f(arg, res, iw, w, mem); sizes from f_work.",
         " */",
     ]) + "\n"
@@ -88,7 +97,14 @@ def export_spatial_model(model: SpatialPRBModel, out_dir, extra_files: dict | No
         ``{"sprb_fk": …/sprb_fk.casadi, …, "spatial_prb_model.c": …, "spatial_prb_model.h": …}``.
     """
     fns = exported_functions(model)
-    return commit_functions(out_dir, fns, C_NAME, c_preamble(model), extra_files)
+    return commit_functions(out_dir, fns, C_NAME, c_preamble(model), extra_files, solve=c_solve(model))
+
+
+def c_solve(model: SpatialPRBModel) -> CSolve:
+    """The header's macros and the C equilibrium solve of ``model`` (:mod:`prbcas.io.c_solve`)."""
+    return CSolve("sprb", "SPRB_MODEL", "sprb_equilibrium_residual", tuple(model.phi0.ravel()),
+                  float(model.stiffness.max()),
+                  {"DOF": model.dof, "N_POSE": 12, "N_PARAMETERS": len(model.parameters)})
 
 
 def spatial_model_document(model: SpatialPRBModel, **extra) -> dict:
@@ -189,4 +205,4 @@ def read_spatial_model(path) -> SpatialPRBModel:
 
 #: The spatial chain as the io dispatch sees it (registered by :mod:`prbcas.spatial.robots`).
 KIND = ModelKind(SpatialPRBModel, "spatial-prb", FUNCTION_NAMES, exported_functions, C_NAME, c_preamble,
-                 spatial_model_document, spatial_model_from_document)
+                 spatial_model_document, spatial_model_from_document, c_solve)
