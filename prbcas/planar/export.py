@@ -14,7 +14,7 @@ with ``par`` fixed to :attr:`PRBModel.parameters` (never by hand-differentiating
 as ``.casadi`` files and as C in ``prb_model.c`` / ``prb_model.h``, by the export shared with the
 spatial chain (:func:`prbcas.io.export.export_model`), which this module describes the planar chain
 to (:data:`KIND`). The C files also have the forward statics w → φ, ``prb_equilibrium_solve``
-(Newton on Eq. 9 with the generated ``prb_equilibrium_jacobian`` ∂r/∂φ, :mod:`prbcas.io.c_solve`),
+(Newton on Eq. 9 with the generated ``prb_equilibrium_jvp`` (∂r/∂φ)·v, :mod:`prbcas.io.c_solve`),
 and the header the model's sizes as macros (:func:`c_solve`): ``PRB_MODEL_DOF`` (n),
 ``PRB_MODEL_N_Q`` (n), ``PRB_MODEL_N_WRENCH`` (3), ``PRB_MODEL_N_TIP`` (3), ``PRB_MODEL_N_PARAMETERS``
 (3n + 2, the numbers embedded), ``PRB_MODEL_Q0`` (φ0 as an initialiser list), and the solve's
@@ -118,7 +118,7 @@ def c_preamble(model: PRBModel, names) -> str:
         "prb_cartesian_stiffness": "phi[n] -> (J K^-1 J^T)^-1 [3*3], column-major; all NaN where singular",
     }
     lines += [f" *   {name}: {sigs[name]}" for name in names]
-    lines += [" *   prb_equilibrium_jacobian: phi[n], w[3] -> d(residual)/d(phi) [n*n], column-major",
+    lines += [" *   prb_equilibrium_jvp: phi[n], w[3], v[n] -> d(residual)/d(phi) * v [n]",
               " * and prb_equilibrium_solve(w, phi, work, &iterations): Newton for the residual's root phi at",
               " * wrench w, from phi on entry (PRB_MODEL_Q0 = phi0, or the last solution); see prb_model.h.",
               " */"]

@@ -13,7 +13,7 @@ coordinates q = [φ_1; …; φ_n] (3n, rotation vectors, :mod:`prbcas.spatial.ch
 written as ``<name>.casadi`` (``casadi.Function.load``) and as C in ``spatial_prb_model.c`` with
 ``spatial_prb_model.h`` (CasADi's calling convention). The C files also have the forward statics
 w → q, ``sprb_equilibrium_solve`` (Newton on the residual with the generated
-``sprb_equilibrium_jacobian`` ∂r/∂q, :mod:`prbcas.io.c_solve`), and the header the sizes as macros
+``sprb_equilibrium_jvp`` (∂r/∂q)·v, :mod:`prbcas.io.c_solve`), and the header the sizes as macros
 (:func:`c_solve`): ``SPRB_MODEL_DOF`` (n), ``SPRB_MODEL_N_Q`` (3n), ``SPRB_MODEL_N_WRENCH`` (6),
 ``SPRB_MODEL_N_POSE`` (12), ``SPRB_MODEL_N_PARAMETERS`` (7n + 3), ``SPRB_MODEL_Q0`` and the solve's
 ``SPRB_MODEL_NEWTON_TOL``, ``SPRB_MODEL_NEWTON_MAX_ITER``, ``SPRB_MODEL_SOLVE_SZ_W``. :func:`write_spatial_model` /
@@ -76,7 +76,7 @@ def c_preamble(model: SpatialPRBModel, names=FUNCTION_NAMES) -> str:
         " *   sprb_jacobian: q[3n] -> J[6*3n], column-major; rows: dp (3), angular velocity (3), base frame",
         " *   sprb_equilibrium_residual: q[3n], w[6] = [F; M] -> K(q - q0) - J^T w [3n]",
         " *   sprb_cartesian_compliance: q[3n] -> J K^-1 J^T [6*6], column-major",
-        " *   sprb_equilibrium_jacobian: q[3n], w[6] -> d(residual)/dq [3n*3n], column-major",
+        " *   sprb_equilibrium_jvp: q[3n], w[6], v[3n] -> d(residual)/dq * v [3n]",
         " *   sprb_equilibrium_solve(w, q, work, &iterations): Newton for the residual's root q at wrench w,",
         " *     from q on entry (SPRB_MODEL_Q0 = q0, or the last solution); see spatial_prb_model.h.",
         " * Calling convention f(arg, res, iw, w, mem); sizes from f_work.",
