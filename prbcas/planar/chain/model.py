@@ -14,6 +14,7 @@ import numbers
 
 import numpy as np
 
+from ...core.checks import real_array
 from ...core.options import ChainOptions
 from .equilibrium import Equilibrium, chain_arrays, solve_equilibrium
 from .inertia import INERTIA_UNITS, chain_modes, inertia_from_data, with_inertia
@@ -23,12 +24,13 @@ from .tip_statics import TipStatics
 
 
 def _positive_vector(values, n_expected, name):
-    if isinstance(values, (str, bytes, dict)):
+    """``values`` as a flat float array of finite real numbers (``n_expected`` of them if given).
+
+    Strings, booleans, complex numbers, None and other objects are refused in one line naming the
+    argument (:func:`prbcas.core.checks.real_array`), not coerced by NumPy (``True`` would be 1)."""
+    if isinstance(values, dict):
         raise ValueError(f"{name} must be a list of numbers, got {values!r}")
-    try:
-        v = np.asarray(values, dtype=float).ravel()
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a list of numbers, got {values!r}") from None
+    v = real_array(values, f"{name} must be a list of numbers").ravel()
     if n_expected is not None and v.size != n_expected:
         raise ValueError(f"{name} must have {n_expected} entries (one per joint), got {v.size}")
     if not np.isfinite(v).all():

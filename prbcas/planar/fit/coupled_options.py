@@ -22,6 +22,9 @@ FORMULATIONS = ("reduced", "full")
 HESSIANS = ("exact", "gauss-newton")
 #: ρ of the log-stiffness pull of the reduced form (see :class:`CoupledOptions`).
 DEFAULT_REGULARIZATION = 1e-8
+#: Largest IPOPT iteration budget accepted (the bound of :class:`prbcas.IpoptOptions`); IPOPT itself
+#: stores it as a 32-bit int and, given more, prints its option list and fails.
+MAX_ITER = 100_000
 
 
 def _check_weight(weight) -> float:
@@ -76,7 +79,8 @@ class CoupledOptions:
     k_max : float, optional
         Upper bound of every k_i (N·mm/rad); default K_MAX_REL·k_ref, k_ref = n·mean(EI)/S.
     max_iter : int
-        IPOPT's iteration budget per solve (>= 0; the only budget used by default).
+        IPOPT's iteration budget per solve, 0 … :data:`MAX_ITER` (100 000; the only budget used by
+        default).
     tol : float
         IPOPT ``tol`` (its default 1e-8). The reduced form hands IPOPT the objective divided by its
         data scale (:attr:`CoupledNLP.objective_scale`, the mean squared relative tip deflection), so
@@ -122,8 +126,11 @@ class CoupledOptions:
                              "no regularization")
         object.__setattr__(self, "max_wall_time", _check_positive(self.max_wall_time, "max_wall_time"))
         object.__setattr__(self, "k_max", _check_positive(self.k_max, "k_max"))
-        if isinstance(self.max_iter, bool) or not isinstance(self.max_iter, numbers.Integral) or self.max_iter < 0:
-            raise ValueError(f"max_iter must be an integer >= 0, got {self.max_iter!r}")
+        if (isinstance(self.max_iter, bool) or not isinstance(self.max_iter, numbers.Integral)
+                or not 0 <= self.max_iter <= MAX_ITER):
+            raise ValueError(f"max_iter must be an integer in [0, {MAX_ITER}] (IPOPT's iteration budget), "
+                             f"got {self.max_iter!r}")
+        object.__setattr__(self, "max_iter", int(self.max_iter))
         object.__setattr__(self, "tol", _check_positive(self.tol, "tol", allow_none=False))
         object.__setattr__(self, "ipopt_options", _pairs(self.ipopt_options))
 
