@@ -64,6 +64,12 @@ class Beam(DerivedCache):
 
     Notes
     -----
+    Conventions (``docs/guide.md#conventions``, drawn in ``figures/conventions.png`` by
+    ``studies/conventions.py``): units mm, N, N·mm. The member is clamped at s = 0 with its base at
+    the origin and its tangent along +x (θ(0) = 0; θ is the tangent's angle from +x, counter-clockwise
+    positive). κ0 > 0 curls it counter-clockwise, toward +y. A tip wrench [fx, fy, m] is a dead load
+    in the base (global) frame; m > 0 is counter-clockwise (about +z).
+
     Callables are evaluated on NumPy arrays of arc length when they accept them, otherwise one float at
     a time. The member's properties enter the discretisation only through their values at the
     quadrature points, so any function of s works.

@@ -89,6 +89,14 @@ class Rod(DerivedCache):
     ------
     ValueError
         For a non-positive length, or a profile that is not finite (positive for stiffness) on [0, S].
+
+    Notes
+    -----
+    Conventions (``docs/guide.md#conventions``, drawn in ``figures/conventions.png`` by
+    ``studies/conventions.py``): units mm, N, N·mm. The rod is clamped at s = 0 with its base at the
+    origin; its material frame R = [d1 d2 d3] there is d1 = +y, d2 = +z, d3 = +x (the tangent). A
+    planar κ0 > 0 curls it toward +y = d1 (counter-clockwise about +z, as a :class:`prbcas.Beam`).
+    A tip wrench [fx, fy, fz, mx, my, mz] is a dead load in the base (global) frame.
     """
 
     def __init__(self, length, EI, GJ, curvature=0.0, name: str = ""):
