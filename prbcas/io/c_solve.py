@@ -20,7 +20,9 @@ solution on return; ``work`` has ``PRB_MODEL_SOLVE_SZ_W`` reals. It returns 0 wh
 solve) nor the continuation reached it, 2 at a singular Jacobian, 3 if a generated Function failed;
 ``*iterations`` counts the Newton steps taken. It does not check stability (:meth:`prbcas.PRBModel.equilibrium`
 does): from the unloaded pose, or from a previous solution of a slowly varying load, it finds the
-equilibrium the Python solve finds (tested to 1e-10 rad).
+equilibrium the Python solve finds (tested to 1e-10 rad). Measured on this project's shared 2-core
+x86_64 VM (gcc -O2), from φ0 at w = [1 N, 2 N, 10 N·mm]: 1.2 µs per solve for 3 joints (4 Newton
+steps), 8.9 µs for 10 (3 steps); ``PRBModel.equilibrium`` takes 7.6 and 12 ms.
 
 CasADi's generated functions leave some parameters unused (``iw``, ``w``, ``mem``: 16 warnings under
 ``gcc -Wall -Wextra`` for a 3-DoF planar export); :func:`mark_unused_parameters` adds a ``(void)name;``
