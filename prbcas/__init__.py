@@ -20,25 +20,34 @@ Shared by all: prbcas.core.profiles (profiles and expressions), prbcas.core.opti
 prbcas.core.status (the Status enum), prbcas.core.continuation (the one load homotopy).
 """
 
-from . import moved as _moved
-from . import spatial  # the spatial sibling: prbcas.spatial.Rod, solve_rod, fit_prb, ...
-from .core.executors import DaskExecutor, ProcessExecutor, SerialExecutor
-from .core.options import ChainOptions, ContinuumOptions, IpoptOptions, NewtonOptions, RodNewtonOptions, RodOptions
-from .core.status import Status
-from .estimation import estimate_wrench_from_shape, estimate_wrench_from_tip, observability
-from .io.config_reader import ConfigError
-from .io.export import export_model, read_model, write_model
-from .io.mjcf import to_mjcf
-from .io.urdf import to_urdf
-from .planar import BatchSolution, Beam, BeamSolution, Mesh
-from .planar.chain import Equilibrium, PRBModel, SingularConfigurationError, UnobservableWrenchWarning
-from .planar.config import load_config
-from .planar.fit import CoupledOptions, FitError, FitWarning, chen_3r, fit_prb, fit_prb_coupled, howell_1r, su_3r
-from .planar.loads import LoadSet
-from .planar.mesh_choice import coarsest_mesh
-from .planar.metrics import evaluate
-from .planar.modes import modes
-from .planar.solve import solve_beam, solve_beams
+import os as _os
+import sys as _sys
+
+try:  # the command's first 2 s go here: an interrupt is one line and exit 130, not a traceback (issue 31)
+    from . import moved as _moved
+    from . import spatial  # the spatial sibling: prbcas.spatial.Rod, solve_rod, fit_prb, ...
+    from .core.executors import DaskExecutor, ProcessExecutor, SerialExecutor
+    from .core.options import ChainOptions, ContinuumOptions, IpoptOptions, NewtonOptions, RodNewtonOptions, RodOptions
+    from .core.status import Status
+    from .estimation import estimate_wrench_from_shape, estimate_wrench_from_tip, observability
+    from .io.config_reader import ConfigError
+    from .io.export import export_model, read_model, write_model
+    from .io.mjcf import to_mjcf
+    from .io.urdf import to_urdf
+    from .planar import BatchSolution, Beam, BeamSolution, Mesh
+    from .planar.chain import Equilibrium, PRBModel, SingularConfigurationError, UnobservableWrenchWarning
+    from .planar.config import load_config
+    from .planar.fit import CoupledOptions, FitError, FitWarning, chen_3r, fit_prb, fit_prb_coupled, howell_1r, su_3r
+    from .planar.loads import LoadSet
+    from .planar.mesh_choice import coarsest_mesh
+    from .planar.metrics import evaluate
+    from .planar.modes import modes
+    from .planar.solve import solve_beam, solve_beams
+except KeyboardInterrupt:
+    if _os.path.basename(_sys.argv[0] if _sys.argv else "") in ("prbcas", "prbcas.exe"):
+        print("prbcas: interrupted while starting; nothing was written", file=_sys.stderr)
+        raise SystemExit(130) from None
+    raise
 
 _moved.install()  # old module paths (prbcas.chain, prbcas.elastica, ...) keep working, with a warning
 
