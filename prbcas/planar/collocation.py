@@ -90,6 +90,7 @@ class Collocation(DerivedCache, ShapeEvaluation, PosterioriChecks):
         order = np.argsort(gx)
         self.gauss_w = gw[order] / 2.0  # weights B_j on [0, 1]
         self.n_unknowns = K * d
+        self.n_intervals = K
         self.node_s = np.concatenate(
             [k * self.h + self.h * self.nodes_local[:-1] for k in range(K)] + [[S]]
         )
@@ -179,6 +180,31 @@ class Collocation(DerivedCache, ShapeEvaluation, PosterioriChecks):
         """The weights of the finer rule of :meth:`resolution_gap` (mm), one per point of
         :attr:`check_operator`."""
         return self._w_hi
+
+    # -- the load parameters (a tip wrench here; :mod:`prbcas.planar.collocation_loads` generalises) ---
+    #: No loads along the member: the parameter vector is the tip wrench w (3,).
+    layout = None
+    #: Equal intervals of width :attr:`h` (the shape evaluation's fast path).
+    uniform = True
+
+    @property
+    def n_params(self) -> int:
+        """Length of a load's parameter vector (3: the tip wrench [fx, fy, m])."""
+        return 3
+
+    def parameter_scale(self, w):
+        """:meth:`residual_scale` of a parameter vector (floats, NumPy or CasADi alike)."""
+        return self.residual_scale(w[0], w[1], w[2])
+
+    def parameter_weights(self) -> list:
+        """Weights that turn a parameter step into moment units (N·mm): forces × S (the sweep predictor)."""
+        S = self.beam.length
+        return [S, S, 1.0]
+
+    def test_parameters(self, g_scale: float) -> np.ndarray:
+        """A load of size ``g_scale`` (N·mm) with every parameter nonzero, to check the Newton equations."""
+        S = self.beam.length
+        return g_scale * np.array([0.7 / S, -0.4 / S, 0.5])
 
     def residual_scale(self, fx, fy, m):
         """The one residual scale of the continuum problem (N·mm): EI/S + (|fx| + |fy|)·S + |m|.

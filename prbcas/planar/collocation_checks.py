@@ -67,7 +67,7 @@ class PosterioriChecks:
             if n > self.DENSE_LIMIT:
                 self._stability_bound = 0.0
             else:
-                H0 = np.asarray(self.hessian(np.zeros(n), np.zeros(3)))
+                H0 = np.asarray(self.hessian(np.zeros(n), np.zeros(self.n_params)))
                 B = np.asarray(ca.DM(self.theta_operator).full())[:, 1:]
                 self._stability_bound = np.linalg.eigvalsh(H0)[0] / np.linalg.eigvalsh(B.T @ B)[-1]
         return self._stability_bound

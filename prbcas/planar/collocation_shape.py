@@ -16,7 +16,8 @@ from .lagrange import lagrange_basis
 class ShapeEvaluation:
     """Shapes and tip poses of solutions Z (N × K·d) of a :class:`~prbcas.planar.collocation.Collocation`.
 
-    Uses the collocation's mesh, beam, interval length ``h``, ``nodes_local``, ``gauss_t``,
+    Uses the collocation's mesh, beam, interval length ``h`` (or, where not :attr:`uniform`, the
+    knots ``knot_s`` and widths ``widths``), ``n_intervals``, ``nodes_local``, ``gauss_t``,
     ``gauss_w``, the Gauss block ``_Lq``, ``_node_index`` and ``_shape_cache``.
     """
 
@@ -27,12 +28,18 @@ class ShapeEvaluation:
         ops = self._shape_cache.get(key)
         if ops is not None:
             return ops
-        K, d, h = self.mesh.intervals, self.mesh.degree, self.h
-        k = np.clip(np.floor(s / h).astype(int), 0, K - 1)
-        tau = (s - k * h) / h
+        K, d = self.n_intervals, self.mesh.degree
+        if self.uniform:
+            h = self.h
+            k = np.clip(np.floor(s / h).astype(int), 0, K - 1)
+            tau = (s - k * h) / h
+        else:  # per-interval widths (knots at the loads along the member)
+            k = np.clip(np.searchsorted(self.knot_s, s, side="right") - 1, 0, K - 1)
+            h = self.widths[k]
+            tau = (s - self.knot_s[k]) / h
         Ls, _ = lagrange_basis(self.nodes_local, tau)  # P×(d+1)
         Lp, _ = lagrange_basis(self.nodes_local, (tau[:, None] * self.gauss_t[None, :]).ravel())
-        w_part = tau[:, None] * h * self.gauss_w[None, :]  # P×d
+        w_part = (tau * h)[:, None] * self.gauss_w[None, :]  # P×d
         ops = (k, Ls, Lp.reshape(s.size, d, d + 1), w_part)
         if len(self._shape_cache) < 64:
             self._shape_cache[key] = ops
@@ -56,7 +63,7 @@ class ShapeEvaluation:
         k, Ls, Lp, w_part = self._shape_operators(s)
         theta_t = self._loads_last(Z)
         # only the intervals up to the last point are needed (all of them for the tips)
-        last = self.mesh.intervals if tips else (int(k.max()) + 1 if k.size else 0)
+        last = self.n_intervals if tips else (int(k.max()) + 1 if k.size else 0)
         nodes_p = self._node_index[k]
         w_rows, L_rows = w_part[:, None, :], Ls[:, None, :]
         out = np.empty((N, s.size, 3))
@@ -96,6 +103,9 @@ class ShapeEvaluation:
         """∫cos θ and ∫sin θ over each of the first ``last`` intervals by the d-point Gauss rule, for
         the loads-last nodal values T: two last × n arrays."""
         th_q = self._Lq @ T[self._node_index[:last]]  # last×d×n at the Gauss points
+        if not self.uniform:
+            wq = self.widths[:last, None] * self.gauss_w[None, :]  # last×d
+            return np.einsum("kd,kdn->kn", wq, np.cos(th_q)), np.einsum("kd,kdn->kn", wq, np.sin(th_q))
         wq = self.h * self.gauss_w
         return wq @ np.cos(th_q), wq @ np.sin(th_q)
 
@@ -103,14 +113,14 @@ class ShapeEvaluation:
         """θ at p points per interval (L: p × (d+1)) for solutions Z (N×Kd): N × K·p, O(N·K)."""
         Z = np.atleast_2d(Z)
         theta_t = self._loads_last(Z)
-        return (L @ theta_t[self._node_index]).reshape(self.mesh.intervals * L.shape[0], Z.shape[0]).T
+        return (L @ theta_t[self._node_index]).reshape(self.n_intervals * L.shape[0], Z.shape[0]).T
 
     def tips(self, Z: np.ndarray) -> np.ndarray:
         """Tip poses [x(S), y(S), θ(S)] for solutions ``Z`` (N×Kd): N×3 (the interval sums of
         :meth:`shape`, added interval by interval)."""
         Z = np.atleast_2d(Z)
         theta_t = self._loads_last(Z)
-        K = self.mesh.intervals
+        K = self.n_intervals
         out = np.empty((Z.shape[0], 3))
         for a in range(0, Z.shape[0], self.SHAPE_CHUNK):
             T = theta_t[:, a:a + self.SHAPE_CHUNK]

@@ -45,18 +45,21 @@ def lagrange_basis(nodes: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.nda
     return L, dL
 
 
-def block_operator(L: np.ndarray, node_index: np.ndarray) -> ca.DM:
+def block_operator(L: np.ndarray, node_index: np.ndarray, scale: np.ndarray | None = None) -> ca.DM:
     """The block-diagonal operator θ_full → values at p points per interval, as a sparse CasADi
     matrix (K·p × (K·d + 1), K·p·(d+1) nonzeros).
 
     ``L`` (p × (d+1)) is the block of every interval; ``node_index`` (K × (d+1)) the indices of
-    each interval's nodes in θ_full (θ(0) = 0 first).
+    each interval's nodes in θ_full (θ(0) = 0 first); ``scale`` (K,), if given, multiplies block k
+    (e.g. 1/h_k for θ′ on intervals of different widths).
     """
     K, d = node_index.shape[0], node_index.shape[1] - 1
     p = L.shape[0]
     rows = (np.arange(K)[:, None, None] * p + np.arange(p)[None, :, None]) + 0 * np.arange(d + 1)
     cols = node_index[:, None, :] + 0 * rows
     vals = np.broadcast_to(L[None], rows.shape)
+    if scale is not None:
+        vals = vals * np.asarray(scale, dtype=float)[:, None, None]
     return ca.DM.triplet(rows.ravel().tolist(), cols.ravel().tolist(), ca.DM(vals.ravel()), K * p, K * d + 1)
 
 

@@ -40,7 +40,15 @@ import numpy as np
 
 from ..core.options import NewtonOptions
 from . import collocation as collocation_module
-from . import collocation_checks, collocation_shape, envelope_ldl, lagrange, newton_graph
+from . import (
+    collocation_checks,
+    collocation_loads,
+    collocation_shape,
+    envelope_ldl,
+    lagrange,
+    newton_graph,
+    newton_loads,
+)
 from . import compiled as compiled_module
 from . import newton_system as newton_system_module
 from .collocation import Collocation
@@ -50,7 +58,7 @@ from .newton_system import components, newton_system
 
 #: The modules whose code the engine's Functions are built from: part of the compiled recipe.
 CODE_MODULES = (newton_graph, newton_system_module, envelope_ldl, collocation_module, lagrange, collocation_shape,
-                collocation_checks, compiled_module)
+                collocation_checks, compiled_module, collocation_loads, newton_loads)
 
 
 class NewtonEngine:
@@ -94,7 +102,7 @@ class NewtonEngine:
     def components(self, inner=ca.SX) -> dict[str, ca.Function]:
         """The Functions the Newton iteration is built from, with symbols of type ``inner``
         (:func:`prbcas.planar.newton_system.components`)."""
-        return components(self.system, self.col.n_unknowns, inner)
+        return components(self.system, self.col.n_unknowns, inner, self.col.n_params)
 
     def _build(self, inner) -> dict:
         """The Newton Functions, {1: one load, "sweep1": one load of a sweep}, on the
@@ -231,7 +239,10 @@ class NewtonEngine:
         for op in (col.theta_operator, col.dtheta_operator, col.check_operator):
             h.update(np.asarray(op.nonzeros()).tobytes())
             h.update(np.asarray(op.sparsity().colind() + op.sparsity().row()).tobytes())
-        for a in (col.quad_w, col.EI_quad, col.kappa_quad, col.check_weights, col.z_unloaded):
+        arrays = (col.quad_w, col.EI_quad, col.kappa_quad, col.check_weights, col.z_unloaded)
+        if col.layout is not None:  # loads along the member: the force and moment operators too
+            arrays += (col.force_x, col.force_y, col.moment_map, np.asarray(col.parameter_weights()))
+        for a in arrays:
             h.update(np.ascontiguousarray(a, dtype=float).tobytes())
         return h.hexdigest()[:32]
 

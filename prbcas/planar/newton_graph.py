@@ -38,15 +38,15 @@ def build_newton(parts: dict[str, ca.Function], col: Collocation, options: Newto
     """The Newton Functions {1: one load, "sweep1": one load of a sweep} on ``parts``
     (:func:`prbcas.planar.newton_system.components`) of the collocation ``col``."""
     n, n_h = col.n_unknowns, parts["gradient_curv"].nnz_out(1)
-    iteration = _iteration(_step(parts, col, options), n, n_h)
+    iteration = _iteration(_step(parts, col, options), n, n_h, col.n_params)
     solve1 = _solve_one(iteration, parts, col, options)
     # The sweeps over 2, 4, … loads are built on first use (one solve_beam needs none of them).
-    return {1: solve1, "sweep1": _sweep_step(solve1, n, col.beam.length, options)}
+    return {1: solve1, "sweep1": _sweep_step(solve1, n, col, options)}
 
 
-def _iteration(step: ca.Function, n: int, n_h: int) -> ca.Function:
-    """(z, g, h, done, it, w) → the same after one :func:`_step`, or unchanged once done."""
-    zz, gg, hh, ww = _sym("z", n), _sym("g", n), _sym("h", n_h), _sym("w", 3)
+def _iteration(step: ca.Function, n: int, n_h: int, n_w: int = 3) -> ca.Function:
+    """(z, g, h, done, it, w) → the same after one :func:`_step`, or unchanged once done (w: n_w parameters)."""
+    zz, gg, hh, ww = _sym("z", n), _sym("g", n), _sym("h", n_h), _sym("w", n_w)
     skip = ca.Function("prbcas_newton_idle", [zz, gg, hh, ww], [zz, gg, hh, 1])
     switch = ca.Function.if_else("prbcas_newton_switch", skip, step)
     done, it = _sym("done"), _sym("it")
@@ -102,14 +102,14 @@ def _step(parts: dict[str, ca.Function], col: Collocation, opts: NewtonOptions) 
     The gradient and load coefficients of a new iterate are evaluated together (one sine-cosine
     pair per Gauss point), since every iterate needs both.
     """
-    n = col.n_unknowns
+    n, n_w = col.n_unknowns, col.n_params
     ghfun, factor, solve_F = parts["gradient_curv"], parts["factor"], parts["solve"]
     n_h, n_F = ghfun.nnz_out(1), factor.nnz_out(0)
 
     def abstol(ww):  # the problem's one residual scale (Collocation.residual_scale)
-        return opts.abstol * col.residual_scale(ww[0], ww[1], ww[2])
+        return opts.abstol * col.parameter_scale(ww)
 
-    zz, gg, hh, ww = _sym("z", n), _sym("g", n), _sym("h", n_h), _sym("w", 3)
+    zz, gg, hh, ww = _sym("z", n), _sym("g", n), _sym("h", n_h), _sym("w", n_w)
     g_inf = ca.mmax(ca.fabs(gg))
     conv = g_inf <= abstol(ww)
     F = factor(hh)
@@ -120,7 +120,7 @@ def _step(parts: dict[str, ca.Function], col: Collocation, opts: NewtonOptions) 
     # Not converged: the full step if it halves ‖∇Π_h‖∞ (its gradient is carried to the next
     # iteration), else the backtracking search; converged (the guess itself): polish with the
     # factorised step; vanishing step: stay. Only the branch taken is evaluated.
-    za, dza, wa, g0 = _sym("z", n), _sym("dz", n), _sym("w", 3), _sym("g0")
+    za, dza, wa, g0 = _sym("z", n), _sym("dz", n), _sym("w", n_w), _sym("g0")
     bt_z, bt_g, bt_h = _sym("bz", n), _sym("bg", n), _sym("bh", n_h)
     bt_in = [za, dza, wa, g0, bt_z, bt_g, bt_h]
     keep_full = ca.Function("prbcas_keep_full", bt_in, [bt_z, bt_g, bt_h, 1])
@@ -153,7 +153,7 @@ def _solve_one(iteration: ca.Function, parts: dict[str, ca.Function], col: Collo
     then 5 and the rest only while unfinished), so finished loads skip whole stages instead of
     running idle iterations one by one; then the checks of the converged z."""
     n, n_h = col.n_unknowns, parts["gradient_curv"].nnz_out(1)
-    w, z0 = _sym("w", 3), _sym("z0", n)
+    w, z0 = _sym("w", col.n_params), _sym("z0", n)
     state = [z0, *parts["gradient_curv"](z0, w), ca.MX(0), ca.MX(0)]
     for k, count in enumerate((3, 5, opts.max_iter - 8)):
         loop = iteration.mapaccum(f"prbcas_newton_loop{count}", count, [0, 1, 2, 3, 4], [0, 1, 2, 3, 4])
@@ -170,20 +170,21 @@ def _solve_one(iteration: ca.Function, parts: dict[str, ca.Function], col: Collo
     z_end, Its = state[0], state[4]
     # (the structure was checked against the collocation's gradient at build)
     g_end, compression, gap = parts["final"](z_end, w)
-    scale = col.residual_scale(w[0], w[1], w[2])
+    scale = col.parameter_scale(w)
     g_sum = ca.sum1(ca.fabs(g_end))
     residual = ca.if_else(g_sum == g_sum, ca.mmax(ca.fabs(g_end)) / scale, np.inf)
     return ca.Function("prbcas_newton_solve", [z0, w], [z_end, Its, residual, compression, gap],
                        ["z0", "w"], ["z", "iterations", "residual", "compression", "gap"])
 
 
-def _sweep_step(solve1: ca.Function, n: int, S: float, opts: NewtonOptions) -> ca.Function:
+def _sweep_step(solve1: ca.Function, n: int, col: Collocation, opts: NewtonOptions) -> ca.Function:
     """One load of a sweep, (z1, z2, w1, w2, w) → (z, z1, w, w1, iterations, residual,
     compression, gap): the guess is the secant predictor z1 + γ(z1 − z2) along the last two solved
     loads (w1 → w), with γ the projection of the wrench step on the previous one (forces scaled by
-    S to moment units; γ = 0 when there is no previous step)."""
-    z1, z2, w1, w2, w = _sym("z1", n), _sym("z2", n), _sym("w1", 3), _sym("w2", 3), _sym("w", 3)
-    scale_w = ca.DM([S, S, 1.0])
+    S to moment units, :meth:`Collocation.parameter_weights`; γ = 0 when there is no previous step)."""
+    n_w = col.n_params
+    z1, z2, w1, w2, w = _sym("z1", n), _sym("z2", n), _sym("w1", n_w), _sym("w2", n_w), _sym("w", n_w)
+    scale_w = ca.DM(col.parameter_weights())
     d1, d0 = (w - w1) * scale_w, (w1 - w2) * scale_w
     den = ca.dot(d0, d0)
     gamma = ca.if_else(den > 0, ca.fmin(ca.fmax(ca.dot(d1, d0) / ca.fmax(den, 1e-300), 0), 2), 0)

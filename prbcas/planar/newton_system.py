@@ -49,7 +49,12 @@ def newton_system(col: Collocation, g_scale: float) -> NewtonSystem:
     ``g_scale`` (N·mm, EI/S) sets the size of the test wrench of the check.
     """
     if col.theta_operator.shape == (col.quad_w.size, col.n_unknowns + 1):
-        system = _structured_system(col)
+        if col.layout is not None:  # loads along the member: a force per Gauss point
+            from .newton_loads import loaded_structured_system
+
+            system = loaded_structured_system(col)
+        else:
+            system = _structured_system(col)
         if _matches_derivatives(col, g_scale, system):
             return system
     return _derivative_system(col)
@@ -115,9 +120,8 @@ def _matches_derivatives(col: Collocation, g_scale: float, system: NewtonSystem)
     n = col.n_unknowns
     rng = np.random.default_rng(7)
     zt = col.z_unloaded + 0.3 * rng.standard_normal(n)
-    S = col.beam.length
-    wt = g_scale * np.array([0.7 / S, -0.4 / S, 0.5])
-    fz, fw = ca.MX.sym("z", n), ca.MX.sym("w", 3)
+    wt = col.test_parameters(g_scale)
+    fz, fw = ca.MX.sym("z", n), ca.MX.sym("w", col.n_params)
     g_b, c_b = system.grad_curv(fz, fw)
     f = ca.Function("check", [fz, fw], [system.grad(fz, fw), g_b, system.assemble(c_b)])
     g1, g1b, H1 = f(zt, wt)
@@ -155,7 +159,7 @@ def checks(col: Collocation, zz, ww, c=None, cos_t=None, sin_t=None):
     return compression, gap
 
 
-def components(system: NewtonSystem, n: int, inner=ca.SX) -> dict[str, ca.Function]:
+def components(system: NewtonSystem, n: int, inner=ca.SX, n_w: int = 3) -> dict[str, ca.Function]:
     """The Functions the Newton iteration is built from, with symbols of type ``inner``.
 
     ``ca.MX`` gives sparse matrix products (best in the virtual machine), ``ca.SX`` scalar
@@ -163,9 +167,10 @@ def components(system: NewtonSystem, n: int, inner=ca.SX) -> dict[str, ca.Functi
     C). Keys: ``gradient`` (z, w) → ∇Π_h; ``gradient_curv`` (z, w) → (∇Π_h, h); ``final``
     (z, w) → (∇Π_h, compression, gap); ``factor`` h → F, the factorisation of ∇²Π_h assembled
     from h (SX: the envelope LDLᵀ factors; MX: the nonzeros of ∇²Π_h, factorised by each solve
-    with CasADi's sparse 'ldl'); ``solve`` (F, g) → ∇²Π_h⁻¹ g.
+    with CasADi's sparse 'ldl'); ``solve`` (F, g) → ∇²Π_h⁻¹ g. ``n_w`` is the length of the load's
+    parameter vector (3 for a tip wrench).
     """
-    zi, wi = inner.sym("z", n), inner.sym("w", 3)
+    zi, wi = inner.sym("z", n), inner.sym("w", n_w)
     g_i, h_i = system.grad_curv(zi, wi)
     h_i = ca.vertcat(*h_i) if isinstance(h_i, list) else h_i
     final_out = list(system.final(zi, wi))

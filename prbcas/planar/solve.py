@@ -11,15 +11,18 @@ planar chunk solver of :mod:`prbcas.planar.sweep`. The results are the container
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping
 from dataclasses import replace
 
 import numpy as np
 
 from ..core.checks import check_chunk_size, check_guess, check_options
 from ..core.fallback import check_solver, solve_load
+from ..core.member_loads import PLANAR, one_load, parse_point_loads
 from ..core.options import ContinuumOptions
 from ..core.sweep import run_sweep
 from .collocation import Mesh, discretise
+from .collocation_loads import discretise_loaded
 from .loads import LoadSet
 from .member import Beam
 from .newton import choose_compiled
@@ -31,14 +34,14 @@ __all__ = ["solve_beam", "solve_beams", "solution_for", "BeamSolution", "BatchSo
 
 
 def solve_beam(beam: Beam, wrench, mesh: Mesh | None = None, solver: str = "newton", guess=None,
-               options: ContinuumOptions | None = None) -> BeamSolution:
-    """Solve the continuum model of Eq. (3) for one tip wrench.
+               options: ContinuumOptions | None = None, *, point_loads=None, distributed=None) -> BeamSolution:
+    """Solve the continuum model of Eq. (3) for one tip wrench, and loads along the member if given.
 
     Parameters
     ----------
     beam : Beam
     wrench : array_like (3,)
-        [fx, fy, m] (N, N, N·mm).
+        [fx, fy, m] (N, N, N·mm) at the tip.
     mesh : Mesh, optional
         Collocation mesh (default ``Mesh()``).
     solver : {"newton", "ipopt"}
@@ -48,27 +51,40 @@ def solve_beam(beam: Beam, wrench, mesh: Mesh | None = None, solver: str = "newt
     options : ContinuumOptions, optional
         Solver tolerances and budgets (default ``ContinuumOptions()``).
 
+    point_loads : sequence of (s, fx, fy, m), optional
+        Dead point wrenches at arcs 0 < s <= S (mm; N, N, N·mm, base frame): see :mod:`prbcas.planar.collocation_loads`.
+    distributed : (qx, qy), optional
+        A distributed dead force (N/mm), each component a number or a profile of s (as EI and κ0).
+
     Returns
     -------
     BeamSolution
+        With :attr:`~BeamSolution.point_loads`, :attr:`~BeamSolution.distributed` and the load's parameter vector.
     """
     w = check_wrench(wrench)
     check_solver(solver)
     options = _check_options(options)
-    col = discretise(beam, mesh)
+    if point_loads is None and distributed is None:
+        col, p = discretise(beam, mesh), w  # tip loads only: the tip-load transcription, bit for bit
+    else:
+        layout, p = one_load(beam.length, PLANAR, w, point_loads, distributed)
+        col = discretise_loaded(beam, mesh, layout)
+        p = w if col.layout is None else p
     sv = solvers_for(col, options)
     z_unl = col.z_unloaded
     z0 = check_guess(guess, z_unl)
-    out = solve_load(sv, w, z0, z_unl, solver)  # the ladder, then the stability post-check
+    out = solve_load(sv, p, z0, z_unl, solver)  # the ladder, then the stability post-check
     Z, ok, status, used = out.z[None, :].copy(), np.array([out.success]), [out.status], [out.solver]
     messages = [out.message]
-    check_accepted(sv, Z, w[None, :], ok, status, messages, used, stability=False)  # mesh resolution
-    return BeamSolution(col, w, Z[0], bool(ok[0]), status[0], out.iterations, used[0], messages[0])
+    check_accepted(sv, Z, p[None, :], ok, status, messages, used, stability=False)  # mesh resolution
+    return BeamSolution(col, w, Z[0], bool(ok[0]), status[0], out.iterations, used[0], messages[0],
+                        parameters=None if col.layout is None else p)
 
 
 def solve_beams(beam: Beam, loads, mesh: Mesh | None = None, solver: str = "newton", progress: bool = False,
                 executor=None, chunk_size: int | None = None, compiled: bool | None = None,
-                options: ContinuumOptions | None = None) -> BatchSolution:
+                options: ContinuumOptions | None = None, *, point_loads=None,
+                distributed=None) -> BatchSolution:
     """Solve the continuum model for every wrench of a LoadSet.
 
     Loads are visited in :func:`prbcas.planar.sweep.continuation_order` and cut into chunks of ``chunk_size``
@@ -98,13 +114,18 @@ def solve_beams(beam: Beam, loads, mesh: Mesh | None = None, solver: str = "newt
         (None: see :func:`prbcas.planar.newton.choose_compiled`). The results agree to round-off.
     options : ContinuumOptions, optional
         Solver tolerances, budgets and chunking (default ``ContinuumOptions()``).
+    point_loads, distributed : optional
+        Loads along the member for every load of the set, as :class:`prbcas.LoadSet` takes them (a
+        mapping arc → wrenches, or a sequence of ``(s, fx, fy, m)`` applied to all loads; ``(qx, qy)``
+        or an (N, 2) array), when ``loads`` holds none itself. The loads of a :class:`prbcas.LoadSet`
+        with loads along the member are solved on the collocation of their layout
+        (:mod:`prbcas.planar.collocation_loads`), each load being its parameter vector.
 
     Returns
     -------
     BatchSolution
     """
-    if not isinstance(loads, LoadSet):
-        loads = LoadSet(loads)
+    loads = _load_set(loads, point_loads, distributed)
     check_solver(solver)
     options = _check_options(options)
     if chunk_size is not None:
@@ -112,15 +133,20 @@ def solve_beams(beam: Beam, loads, mesh: Mesh | None = None, solver: str = "newt
     if compiled not in (None, True, False):
         raise ValueError(f"compiled must be True, False or None (auto), got {compiled!r}")
     t0 = time.perf_counter()
-    col = discretise(beam, mesh)
+    if loads.along.is_empty:
+        col, W = discretise(beam, mesh), loads.wrenches
+    else:  # loads along the member: the collocation of their layout, one parameter row per load
+        col = discretise_loaded(beam, mesh, loads.along.layout(beam.length))
+        W = loads.along.parameters(loads.wrenches) if col.layout is not None else loads.wrenches
     sv = solvers_for(col, options)
-    W = loads.wrenches
     if solver == "newton":
         choose_compiled(sv.engine, len(loads), compiled)
     use_compiled = sv.engine.compiled_path is not None
     u = unloaded_outcome(sv)
     unloaded = BeamSolution(col, np.zeros(3), u.z, True, u.status, u.iterations, u.solver, u.message)
     res = run_sweep(sweep_plan(col, solver, options, use_compiled), W, executor, progress)
+    if col.layout is not None:
+        unloaded.parameters = np.zeros(col.n_params)
     return BatchSolution(col, loads, res.Z, res.success, res.status, res.iterations, res.solver, unloaded,
                          time.perf_counter() - t0, res.messages)
 
@@ -146,6 +172,20 @@ def solution_for(beam: Beam, loads=None, solution: BatchSolution | None = None,
     if not isinstance(loads, LoadSet):
         loads = LoadSet(loads)
     return solve_beams(beam, loads, mesh=mesh)
+
+
+def _load_set(loads, point_loads, distributed) -> LoadSet:
+    """``loads`` as a :class:`LoadSet`, with the keywords' loads along the member if given."""
+    if point_loads is None and distributed is None:
+        return loads if isinstance(loads, LoadSet) else LoadSet(loads)
+    if isinstance(loads, LoadSet) and not loads.along.is_empty:
+        raise ValueError("the load set holds loads along the member already: give point_loads/distributed "
+                         "in the LoadSet or as keywords, not both")
+    if point_loads is not None and not isinstance(point_loads, Mapping):
+        arcs, values = parse_point_loads(point_loads, PLANAR, np.inf)  # one set of (s, fx, fy, m) for all loads
+        point_loads = {float(a): v for a, v in zip(arcs, values)}
+    return LoadSet(loads.wrenches if isinstance(loads, LoadSet) else loads, point_loads=point_loads,
+                   distributed=distributed)
 
 
 def _check_options(options) -> ContinuumOptions:

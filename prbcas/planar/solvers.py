@@ -83,7 +83,7 @@ class Solvers:
         g = np.asarray(self.col.gradient(z, w)).ravel()
         if not np.all(np.isfinite(g)):
             return np.inf
-        return float(np.max(np.abs(g))) / float(self.col.residual_scale(w[0], w[1], w[2]))
+        return float(np.max(np.abs(g))) / float(self.col.parameter_scale(w))
 
     def residual_ok(self, z: np.ndarray, w: np.ndarray) -> bool:
         """:meth:`accepted` for one load."""
@@ -144,7 +144,7 @@ def check_wrench(wrench) -> np.ndarray:
 def unloaded_outcome(sv: Solvers) -> Outcome:
     """The solution for w = 0 (Algorithm 2, step 3), solved once per (collocation, options)."""
 
-    return unloaded_solution(sv, 3, sv.col.z_unloaded, "shape")
+    return unloaded_solution(sv, sv.col.n_params, sv.col.z_unloaded, "shape")
 
 
 def check_accepted(sv: Solvers, Z, W, success, status, messages, used, stability: bool = True,

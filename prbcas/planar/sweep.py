@@ -17,6 +17,7 @@ from ..core.options import ContinuumOptions
 from ..core.status import Status
 from ..core.sweep import ChunkResult, SweepPlan
 from .collocation import Collocation, discretise
+from .collocation_loads import discretise_loaded
 from .newton import choose_compiled
 from .solvers import check_accepted, solvers_for, stabilise, unloaded_outcome
 
@@ -32,6 +33,8 @@ def continuation_order(wrenches: np.ndarray) -> np.ndarray:
     N = W.shape[0]
     if N <= 2:
         return np.arange(N)
+    if W.shape[1] != 3:
+        return _serpentine(W)
     keys = []
     for j in range(3):
         col = W[:, j]
@@ -47,6 +50,30 @@ def continuation_order(wrenches: np.ndarray) -> np.ndarray:
     b_s = np.where(a % 2 == 0, b, -b)
     c_s = np.where((a + b) % 2 == 0, c, -c)
     return np.lexsort((c_s, b_s, a))
+
+
+def _level_keys(col: np.ndarray, N: int) -> np.ndarray:
+    """The level of each value of one component (its distinct values, or about N^(1/3) bins)."""
+    uniq = np.unique(col)
+    if uniq.size <= max(2, round(N ** (1 / 3)) * 4):
+        return np.searchsorted(uniq, col)
+    lo, hi = col.min(), col.max()
+    nb = max(1, round(N ** (1 / 3)))
+    return np.minimum(((col - lo) / (hi - lo) * nb).astype(int), nb - 1)
+
+
+def _serpentine(W: np.ndarray) -> np.ndarray:
+    """:func:`continuation_order` for parameter rows p of loads along the member (any number of columns):
+    the last column most significant, each column's direction flipped on odd parents. A column that is
+    the same for all loads (a point load common to the set) adds nothing."""
+    N = W.shape[0]
+    keys = [_level_keys(W[:, j], N) for j in range(W.shape[1])]
+    parent = np.zeros(N, dtype=np.int64)
+    flipped = []
+    for k in reversed(keys):
+        flipped.append(np.where(parent % 2 == 0, k, -k))
+        parent = parent + k
+    return np.lexsort(tuple(reversed(flipped)))
 
 
 def solve_chunk(col: Collocation, W: np.ndarray, solver: str, options: ContinuumOptions, tick=None) -> ChunkResult:
@@ -70,7 +97,7 @@ def solve_chunk(col: Collocation, W: np.ndarray, solver: str, options: Continuum
     m = W.shape[0]
     res = ChunkResult.empty(m, col.n_unknowns)
     gap = np.full(m, np.nan)  # the engine's resolution gaps of the loads it solved (check_accepted)
-    guess, guess_w, prev = z_unl, np.zeros(3), None  # prev: the solved (z, w) before guess, if adjacent
+    guess, guess_w, prev = z_unl, np.zeros(col.n_params), None  # prev: the solved (z, w) before guess, if adjacent
     i = 0
     while i < m:
         if solver == "newton":
@@ -101,7 +128,7 @@ def solve_chunk(col: Collocation, W: np.ndarray, solver: str, options: Continuum
         else:
             out = solve_load(sv, W[i], guess, z_unl, solver)
         res.put(i, out)
-        guess, guess_w = (out.z, W[i]) if out.success else (z_unl, np.zeros(3))
+        guess, guess_w = (out.z, W[i]) if out.success else (z_unl, np.zeros(col.n_params))
         prev = None
         i += 1
         if tick is not None:
@@ -124,14 +151,18 @@ def _accepted_prefix(sv, Zb, Wb, R, Cb) -> tuple[int, bool]:
 
 
 def solve_chunk_task(task: tuple) -> ChunkResult:
-    """Solve one chunk in a worker process: ``task = (beam, mesh, W, solver, compiled, options)``.
+    """Solve one chunk in a worker process: ``task = (beam, mesh, W, solver, compiled, options[, layout])``
+    (the load layout with loads along the member; W then holds parameter rows).
 
     The worker keeps the beams it has seen (:func:`prbcas.core.executors.worker_object`), so the
     CasADi Functions are built once.
     """
-    beam, mesh, W, solver, compiled, options = task
+    beam, mesh, W, solver, compiled, options, *layout = task
     with worker_lock():
-        col = discretise(worker_object(beam), mesh)
+        if layout and layout[0] is not None:  # loads along the member
+            col = discretise_loaded(worker_object(beam), mesh, worker_object(layout[0]))
+        else:
+            col = discretise(worker_object(beam), mesh)
         if solver == "newton":
             choose_compiled(solvers_for(col, options).engine, len(W), compiled)
         return solve_chunk(col, np.asarray(W, dtype=float), solver, options)
@@ -144,4 +175,5 @@ def sweep_plan(col: Collocation, solver: str, options: ContinuumOptions, compile
                      chunk_size=options.chunk_size,
                      local=lambda W, tick: solve_chunk(col, W, solver, options, tick),
                      task=solve_chunk_task,
-                     task_args=lambda W: (col.beam, col.mesh, np.asarray(W), solver, compiled, options))
+                     task_args=lambda W: (col.beam, col.mesh, np.asarray(W), solver, compiled, options)
+                     + (() if col.layout is None else (col.layout,)))
