@@ -34,7 +34,7 @@ from .planar import BatchSolution, Beam, BeamSolution, Mesh
 from .planar.chain import Equilibrium, PRBModel, SingularConfigurationError, UnobservableWrenchWarning
 from .planar.config import load_config
 from .planar.fit import CoupledOptions, FitError, FitWarning, chen_3r, fit_prb, fit_prb_coupled, howell_1r, su_3r
-from .planar.loads import LoadSet
+from .planar.loads import LoadSet, gravity_load
 from .planar.mesh_choice import coarsest_mesh
 from .planar.metrics import evaluate
 from .planar.modes import modes
@@ -52,7 +52,7 @@ __all__ = [
     "Status", "ContinuumOptions", "NewtonOptions", "IpoptOptions", "ChainOptions", "FitError", "FitWarning",
     "estimate_wrench_from_shape", "estimate_wrench_from_tip", "observability", "spatial",
     "SingularConfigurationError", "UnobservableWrenchWarning", "coarsest_mesh", "CoupledOptions", "RodOptions",
-    "RodNewtonOptions", "modes",
+    "RodNewtonOptions", "modes", "gravity_load",
 ]
 
 

@@ -9,9 +9,40 @@ import numpy as np
 
 from ..core.checks import check_load_count, value_range, wrench_rows
 from ..core.limits import MAX_LOADS
-from ..core.member_loads import PLANAR, AlongMember
+from ..core.member_loads import PLANAR, STANDARD_GRAVITY, AlongMember, weight_per_length
 
-__all__ = ["LoadSet", "MAX_LOADS", "value_range", "wrench_rows"]
+__all__ = ["LoadSet", "MAX_LOADS", "gravity_load", "value_range", "wrench_rows"]
+
+
+def gravity_load(beam, direction=(0.0, -1.0), g: float = STANDARD_GRAVITY, linear_density=None) -> tuple:
+    """The member's own weight as a distributed force (qx, qy) in N/mm, for ``distributed=``.
+
+    Parameters
+    ----------
+    beam : Beam
+        The member; its mass per length is ``beam.linear_density`` (kg/m, from
+        ``Beam.tube(..., density=...)``) unless ``linear_density`` is given.
+    direction : (2,) array_like
+        The direction of gravity in the base frame (normalised here; default −y).
+    g : float
+        Gravitational acceleration (m/s², default standard gravity).
+    linear_density : float, optional
+        Mass per length (kg/m), overriding the beam's.
+
+    Returns
+    -------
+    tuple of float
+        (qx, qy) = ρA·g·d̂ (N/mm), :func:`prbcas.core.member_loads.weight_per_length`.
+    """
+    rho_a = getattr(beam, "linear_density", None) if linear_density is None else linear_density
+    if rho_a is None:
+        raise ValueError("the beam has no mass per length: build it with Beam.tube(..., density=kg/m³) or give "
+                         "linear_density= (kg/m)")
+    d = np.asarray(direction, dtype=float) if not isinstance(direction, str) else direction
+    if not isinstance(d, np.ndarray) or d.shape != (2,):
+        raise ValueError(f"gravity direction of a planar member must be 2 numbers (x, y), got {direction!r}")
+    q = weight_per_length(rho_a, direction, g)
+    return float(q[0]), float(q[1])
 
 
 class LoadSet:
