@@ -9,6 +9,8 @@ that the same mistake gets the same message in both:
 * :func:`read_load_kind`, :func:`read_load_ranges`, :func:`load_spec`: the ``kind`` of ``[loads]``,
   its ``[start, stop, count]`` components (at most :data:`MAX_LOADS` loads), and the plain record
   of them;
+* :func:`read_loads_along`: the loads along the member of ``[loads]`` (``gravity``, ``distributed``,
+  ``point_loads``), applied to every load of the set;
 * :func:`read_prb`: ``dof`` (an integer or a list of distinct integers in [1, MAX_DOF]) and the
   optional ``lengths`` of a single DoF;
 * :func:`read_mesh`, :func:`read_solver`: the collocation mesh and the solver.
@@ -23,6 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..core.limits import MAX_DOF, MAX_LOADS, MAX_NESTING, nesting_depth
+from ..core.member_loads import weight_per_length
 from ..core.mesh import Mesh
 from .config_reader import ConfigError, ConfigReader
 
@@ -31,6 +34,8 @@ SOLVERS = ("newton", "ipopt")
 #: Keys of the sections read here.
 MESH_KEYS = ("intervals", "degree")
 SOLVER_KEYS = ("solver",)
+#: Keys of ``[loads]`` for loads along the member (:func:`read_loads_along`), beside the load kind's.
+ALONG_KEYS = ("gravity", "distributed", "point_loads")
 
 
 @dataclass(kw_only=True)
@@ -84,7 +89,7 @@ def read_load_kind(r: ConfigReader, ld: dict, kinds: dict, what: str = "componen
     if not isinstance(kind, str) or kind not in kinds:
         r.fail("loads.kind", kind, f"must be one of {', '.join(repr(k) for k in kinds)}")
     for k in ld:
-        if k != "kind" and k not in kinds[kind]:
+        if k != "kind" and k not in kinds[kind] and k not in ALONG_KEYS:
             r.fail(f"loads.{k}", ld[k], f"not a {what} of kind = {kind!r}; allowed are {', '.join(kinds[kind])}")
     return kind
 
@@ -98,6 +103,60 @@ def read_load_ranges(r: ConfigReader, ld: dict, components) -> dict:
     if count > MAX_LOADS:
         r.fail("loads", {c: ld.get(c) for c in components}, f"gives {count} loads; at most {MAX_LOADS} allowed")
     return spec
+
+
+def read_loads_along(r: ConfigReader, ld: dict, kind, length: float, linear_density=None) -> tuple:
+    """``[loads]`` ``gravity``, ``distributed`` and ``point_loads``, for every load of the set.
+
+    * ``gravity = [dx, dy]`` (or 3 components): the member's weight along that direction, from
+      ``linear_density`` (kg/m, the member section's), :func:`prbcas.core.member_loads.weight_per_length`;
+    * ``distributed = [qx, qy]`` (N/mm): numbers or expression strings in s (added to the weight);
+    * ``point_loads = [[s, fx, fy, m], ...]``: point wrenches at 0 < s <= S (mm; N, N·mm).
+
+    ``kind`` is the member kind's :class:`prbcas.core.member_loads.LoadKind`. Returns
+    ``(point_loads mapping or None, distributed tuple or None, plain record)``.
+    """
+    nf, c, record = kind.forces, kind.size, {}
+    dist = None
+    if "distributed" in ld:
+        v = ld["distributed"]
+        if not isinstance(v, list) or len(v) != nf:
+            r.fail("loads.distributed", v, f"must be [{', '.join(kind.distributed)}]: {nf} numbers (N/mm) or "
+                   "expressions in s")
+        dist = [r.profile(f"loads.distributed[{i}]", x) for i, x in enumerate(v)]
+        record["distributed"] = list(dist)
+    if "gravity" in ld:
+        d = ld["gravity"]
+        if not isinstance(d, list) or len(d) != nf:
+            r.fail("loads.gravity", d, f"must be the direction of gravity: {nf} numbers, not all zero")
+        d = [r.number(f"loads.gravity[{i}]", x) for i, x in enumerate(d)]
+        if linear_density is None:
+            r.fail("loads.gravity", ld["gravity"], "needs the member's mass per length: give linear_density (kg/m) "
+                   "in the member's section")
+        try:
+            q = weight_per_length(linear_density, d)
+        except ValueError as exc:
+            r.fail("loads.gravity", ld["gravity"], str(exc))
+        record["gravity"] = d
+        dist = [float(g) for g in q] if dist is None else [
+            x + float(g) if not isinstance(x, str) else f"({x}) + ({float(g)!r})" for x, g in zip(dist, q)]
+    points = None
+    if "point_loads" in ld:
+        rows = ld["point_loads"]
+        names = ", ".join(kind.wrench)
+        if not isinstance(rows, list) or not rows:
+            r.fail("loads.point_loads", rows, f"must be a list of [s, {names}] rows")
+        points = {}
+        for i, row in enumerate(rows):
+            key = f"loads.point_loads[{i}]"
+            if not isinstance(row, list) or len(row) != c + 1:
+                r.fail(key, row, f"must be [s, {names}]: {c + 1} numbers (s in mm)")
+            vals = [r.number(f"{key}[{k}]", x) for k, x in enumerate(row)]
+            if not 0.0 < vals[0] <= length:
+                r.fail(f"{key}[0]", row[0], f"a point load's arc position must be in (0, S] = (0, {length:g}] mm")
+            points[vals[0]] = [a + b for a, b in zip(points.get(vals[0], [0.0] * c), vals[1:])]
+        record["point_loads"] = [list(map(float, row)) for row in rows]
+    return points, (tuple(dist) if dist is not None else None), record
 
 
 def load_spec(kind: str, spec: dict) -> dict:

@@ -8,11 +8,15 @@ the DoFs of Algorithm 2::
     EI = 88.78                   # N·mm²: a number, or an expression in s
     curvature = "1/27"           # 1/mm: a number, or an expression in s; 0 for straight
     name = "CTR inner tube"      # optional
+    # linear_density = 0.0006    # optional: mass per length (kg/m), for [loads] gravity
     [loads]
     kind = "polar"               # "polar": f, psi, m   |   "grid": fx, fy, m
     f = [0.0, 0.0075, 11]        # N:    [start, stop, count]  (or a single number)
     psi = [0.0, "2*pi", 31]      # rad
     m = [0.0, 0.2, 20]           # N·mm
+    # gravity = [0, -1]          # optional: the member's weight along this direction ([beam] linear_density)
+    # distributed = [0, -1e-4]   # optional: (qx, qy) in N/mm, numbers or expressions in s
+    # point_loads = [[13.5, 0, 1e-3, 0]]   # optional: [s, fx, fy, m] rows, 0 < s <= S (mm; N, N·mm)
     [prb]
     dof = [3, 4, 10]             # an integer or a list of integers >= 1
     # lengths = [9.0, 9.0, 9.0]  # optional, only with a single integer dof; must sum to length
@@ -33,7 +37,9 @@ nesting deeper than :data:`prbcas.core.limits.MAX_NESTING`, DoFs above
 (:meth:`prbcas.Mesh.check_member`). A load component left out of ``[loads]`` is 0. The start and
 stop of a range may be a number or a constant expression string such as ``"2*pi"`` (the same
 whitelist, without ``s``). The sections ``[prb]``, ``[mesh]`` and ``[solver]`` are read as in a
-spatial config (:mod:`prbcas.io.config_sections`).
+spatial config (:mod:`prbcas.io.config_sections`). The loads along the member (``gravity``,
+``distributed``, ``point_loads``: :func:`prbcas.io.config_sections.read_loads_along`) act with
+every load of the set; ``prbcas solve`` and ``fit`` carry them through the load set.
 """
 
 from __future__ import annotations
@@ -42,6 +48,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..core.limits import MAX_DOF, MAX_NESTING  # noqa: F401  (also read as prbcas.io.config.MAX_DOF, ...)
+from ..core.member_loads import PLANAR
 from ..io import config_sections as sections
 from ..io.config_reader import MAX_CONFIG_BYTES, ConfigError, ConfigReader, read_toml  # noqa: F401
 from ..io.config_sections import MAX_LOADS, SOLVERS, MemberConfig  # noqa: F401  (MAX_LOADS, SOLVERS: read here too)
@@ -52,8 +59,8 @@ from .member import Beam
 
 #: Allowed keys of each section (``None``: the section is optional).
 SECTIONS = {
-    "beam": ("length", "EI", "curvature", "name"),
-    "loads": ("kind", "f", "psi", "fx", "fy", "m"),
+    "beam": ("length", "EI", "curvature", "name", "linear_density"),
+    "loads": ("kind", "f", "psi", "fx", "fy", "m", *sections.ALONG_KEYS),
     "prb": ("dof", "lengths", "links"),
     "mesh": sections.MESH_KEYS,
     "solver": sections.SOLVER_KEYS,
@@ -70,6 +77,7 @@ REQUIRED_HINTS = {
 }
 LOAD_KINDS = {"polar": ("f", "psi", "m"), "grid": ("fx", "fy", "m")}
 LOAD_UNITS = {"f": "N", "psi": "rad", "fx": "N", "fy": "N", "m": "N*mm"}
+ALONG_UNITS = {"gravity": "direction", "distributed": "N/mm", "point_loads": "[mm, N, N, N*mm]"}
 
 
 @dataclass(kw_only=True)
@@ -105,8 +113,11 @@ def _read_beam(r: ConfigReader, data: dict) -> Beam:
     EI = r.profile("beam.EI", b["EI"])
     curvature = r.profile("beam.curvature", b.get("curvature", 0.0))
     name = sections.read_name(r, b, "beam.name")
+    density = r.number("beam.linear_density", b["linear_density"], positive=True) if "linear_density" in b else None
     try:
-        return Beam(length, EI, curvature, name=name)
+        beam = Beam(length, EI, curvature, name=name)
+        beam.linear_density = density
+        return beam
     except ValueError as exc:
         key = "beam.EI" if str(exc).startswith("EI") else "beam.curvature" if "curvature" in str(exc) else "beam"
         shown = {"beam.EI": EI, "beam.curvature": curvature}.get(key, b)
@@ -115,8 +126,9 @@ def _read_beam(r: ConfigReader, data: dict) -> Beam:
         r.fail(key, shown, why[len(echo):] if why.startswith(echo) else why)
 
 
-def _read_loads(r: ConfigReader, data: dict) -> tuple[LoadSet, dict]:
-    """``[loads]``: a polar (f, ψ, m) or grid (fx, fy, m) load set, and its plain record with units."""
+def _read_loads(r: ConfigReader, data: dict, beam: Beam) -> tuple[LoadSet, dict]:
+    """``[loads]``: a polar (f, ψ, m) or grid (fx, fy, m) load set with its loads along the member, and
+    its plain record with units."""
     ld = r.table(data["loads"], "loads", SECTIONS["loads"], ("kind",))
     kind = sections.read_load_kind(r, ld, LOAD_KINDS)
     components = LOAD_KINDS[kind]
@@ -125,7 +137,17 @@ def _read_loads(r: ConfigReader, data: dict) -> tuple[LoadSet, dict]:
         loads = LoadSet.polar(**spec) if kind == "polar" else LoadSet.grid(**spec)
     except ValueError as exc:  # e.g. a ψ range beyond 2π (degrees given for radians)
         raise ConfigError(f"{r.source}: [loads]: {' '.join(str(exc).split())}") from None
-    return loads, {**sections.load_spec(kind, spec), "units": {c: LOAD_UNITS[c] for c in components}}
+    points, dist, along = sections.read_loads_along(r, ld, PLANAR, beam.length, beam.linear_density)
+    if points is not None or dist is not None:
+        try:
+            loads = LoadSet(loads.wrenches, point_loads=points, distributed=dist)
+            loads.along.layout(beam.length)  # profiles finite on [0, S]
+        except ValueError as exc:
+            key = "loads.point_loads" if points is not None and "point" in str(exc) else "loads.distributed"
+            r.fail(key, ld.get(key[6:], ld.get("gravity")), str(exc))
+    units = {c: LOAD_UNITS[c] for c in components}
+    units.update({k: ALONG_UNITS[k] for k in along})
+    return loads, {**sections.load_spec(kind, spec), **along, "units": units}
 
 
 def parse_config(data: dict, source: str = "<config>") -> Config:
@@ -150,7 +172,7 @@ def parse_config(data: dict, source: str = "<config>") -> Config:
     r = ConfigReader(source, REQUIRED_HINTS)
     sections.read_document(r, data, SECTIONS, REQUIRED_SECTIONS)
     beam = _read_beam(r, data)
-    loads, spec = _read_loads(r, data)
+    loads, spec = _read_loads(r, data, beam)
     p, dofs, lengths = sections.read_prb(r, data, SECTIONS["prb"], check_lengths, beam.length)
     links = p.get("links", "arc")
     if links not in LINKS:
