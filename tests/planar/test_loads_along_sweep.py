@@ -1,0 +1,59 @@
+"""Sweeps of load sets with loads along the member: chunks carry parameter rows, on any executor."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import prbcas
+from prbcas.planar.sweep import _serpentine, continuation_order
+
+S = 100.0
+
+
+@pytest.fixture(scope="module")
+def beam():
+    return prbcas.Beam.tube(S, 50e3, 1.0, 0.5, curvature=0.004)
+
+
+def _loads(n=20):
+    rng = np.random.default_rng(0)
+    W = rng.normal(size=(n, 3)) * [0.1, 0.1, 1.0]
+    return prbcas.LoadSet(W, point_loads={30.0: np.array([0.2, 0.1, -2.0]), 64.0: rng.normal(size=(n, 3)) * 0.05},
+                          distributed=np.column_stack([np.zeros(n), np.linspace(-0.004, 0.004, n)]))
+
+
+def test_order_of_parameter_rows():
+    """The serpentine on parameter rows is the tip-load order when there are only the 3 tip columns, and a
+    permutation whose consecutive loads are near neighbours on a grid in the along-member parameters."""
+    loads = prbcas.LoadSet.polar(f=(0, 2, 5), psi=(0, 6.0, 7), m=(-5, 5, 4))
+    assert np.array_equal(_serpentine(loads.wrenches), continuation_order(loads.wrenches))
+    q = np.repeat(np.linspace(-1, 1, 5), 28)
+    P = np.column_stack([loads.wrenches[np.tile(np.arange(28), 5)], np.zeros(140), q])
+    order = continuation_order(P)
+    assert np.array_equal(np.sort(order), np.arange(140))
+    assert np.all(np.abs(np.diff(P[order, -1])) <= 0.5 + 1e-12)  # q steps by one level at most
+
+
+def test_chunks_and_processes_give_the_same_results(beam):
+    loads = _loads()
+    whole = prbcas.solve_beams(beam, loads)
+    chunks = prbcas.solve_beams(beam, loads, chunk_size=5)
+    procs = prbcas.solve_beams(beam, loads, chunk_size=5, executor="processes")
+    assert whole.success.all()
+    assert np.array_equal(chunks.Z, procs.Z)
+    assert np.abs(whole.tips - chunks.tips).max() <= 1e-9 * S
+    pts = [(30.0, 0.2, 0.1, -2.0), (64.0, *loads.along.values[7, 1])]
+    one = prbcas.solve_beam(beam, loads.wrenches[7], point_loads=pts, distributed=loads.distributed[7])
+    assert np.abs(one.tip - whole.tips[7]).max() <= 1e-9 * S
+    assert np.array_equal(whole.parameters[7], one.parameters)
+
+
+def test_keywords_on_solve_beams(beam):
+    """point_loads as (s, fx, fy, m) rows and distributed as one pair apply to every load of the set."""
+    loads = prbcas.LoadSet(np.zeros((3, 3)) + [0.0, 0.05, 0.0])
+    res = prbcas.solve_beams(beam, loads, point_loads=[(50.0, 0.0, -0.1, 0.0)], distributed=(0.0, -0.001))
+    ref = prbcas.solve_beams(beam, prbcas.LoadSet(loads.wrenches, point_loads={50.0: np.array([0.0, -0.1, 0.0])},
+                                                  distributed=(0.0, -0.001)))
+    assert np.array_equal(res.Z, ref.Z)
+    assert res.point_loads.keys() == {50.0} and np.allclose(res.distributed, [[0.0, -0.001]] * 3)
