@@ -28,6 +28,9 @@ def test_loads_along_reach_the_load_set_and_the_solve():
     one = prbcas.solve_beam(cfg.beam, cfg.loads.wrenches[5], distributed=(0.0, f"-1e-4*s/27 - {weight!r}"),
                             point_loads=[(13.5, 0, 1e-3, 0), (27.0, 1e-3, 0, 0.01)])
     assert res.success.all() and np.abs(res.tips[5] - one.tip).max() <= 1e-9 * 27.0
+    same = prbcas.solve_beam(cfg.beam, cfg.loads.wrenches[5], **cfg.along_keywords())
+    assert np.abs(same.tip - one.tip).max() <= 1e-12 * 27.0
+    assert _config().along_keywords() == {}
 
 
 @pytest.mark.parametrize("beam, loads, words", [
