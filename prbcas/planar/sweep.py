@@ -171,7 +171,10 @@ def solve_chunk_task(task: tuple) -> ChunkResult:
 def sweep_plan(col: Collocation, solver: str, options: ContinuumOptions, compiled: bool = False) -> SweepPlan:
     """The planar kind's :class:`prbcas.core.sweep.SweepPlan` for ``col`` (``compiled``: workers run
     the Newton engine as compiled C, as this process does)."""
-    return SweepPlan(member=col.beam, member_name="beam", n_unknowns=col.n_unknowns, order=continuation_order,
+    # (with loads along the member their layout goes to the workers too: both must pickle)
+    member = col.beam if col.layout is None else (col.beam, col.layout)
+    return SweepPlan(member=member, member_name="beam" if col.layout is None else "beam or its load profiles",
+                     n_unknowns=col.n_unknowns, order=continuation_order,
                      chunk_size=options.chunk_size,
                      local=lambda W, tick: solve_chunk(col, W, solver, options, tick),
                      task=solve_chunk_task,

@@ -93,3 +93,10 @@ def test_gravity_needs_a_density(beam):
     area = np.pi * (1.0**2 - 0.5**2) / 4 * 1e-6  # m²
     assert qx == 0.0 and qy == pytest.approx(-7800.0 * area * 9.80665 * 1e-3, rel=1e-14)
     assert prbcas.gravity_load(beam, linear_density=0.01, g=10.0) == pytest.approx((0.0, -1e-4), rel=1e-14)
+
+
+def test_profiles_that_cannot_reach_worker_processes(beam):
+    loads = prbcas.LoadSet(np.zeros((4, 3)), distributed=(0.0, lambda s: -1e-4 * s / S))
+    with pytest.raises(ValueError) as e:
+        prbcas.solve_beams(beam, loads, executor="processes", chunk_size=2)
+    _one_line(e, "worker processes", "load profiles")
