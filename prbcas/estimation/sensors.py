@@ -45,11 +45,17 @@ def shape_operator_parts(col, s: np.ndarray):
     each point's interval: the rule of :meth:`Collocation.shape`.
     """
     s = np.asarray(s, dtype=float).ravel()
-    K, d, h = col.mesh.intervals, col.mesh.degree, col.h
+    K, d = getattr(col, "n_intervals", col.mesh.intervals), col.mesh.degree
     n_full = col.n_unknowns + 1
     nodes, t_g, w_g = col.nodes_local, np.asarray(col.gauss_t, float), np.asarray(col.gauss_w, float)
-    k = np.clip(np.floor(s / h).astype(int), 0, K - 1)
-    tau = (s - k * h) / h
+    if getattr(col, "uniform", True):
+        h = col.h
+        k = np.clip(np.floor(s / h).astype(int), 0, K - 1)
+        tau = (s - k * h) / h
+    else:  # knots at loads along the member: intervals of widths h_k
+        k = np.clip(np.searchsorted(col.knot_s, s, side="right") - 1, 0, K - 1)
+        h = col.widths[k]
+        tau = (s - col.knot_s[k]) / h
     Lq = _lagrange_values(nodes, t_g)
     B_full = np.zeros((K * d, n_full))
     for j in range(K):
@@ -65,7 +71,7 @@ def shape_operator_parts(col, s: np.ndarray):
         A_part[i * d:(i + 1) * d, cols] = Lp[i * d:(i + 1) * d]
     select = np.zeros((m, K + 1))
     select[np.arange(m), k] = 1.0
-    return A_theta, B_full, A_part, select, tau[:, None] * h * w_g[None, :]
+    return A_theta, B_full, A_part, select, (tau * h)[:, None] * w_g[None, :]
 
 
 def shape_operators(col, s: np.ndarray):
@@ -75,7 +81,7 @@ def shape_operators(col, s: np.ndarray):
     the estimators use :func:`shape_operator_parts`.
     """
     A_theta, B_full, A_part, select, w_part = shape_operator_parts(col, s)
-    K, d = col.mesh.intervals, col.mesh.degree
+    K, d = getattr(col, "n_intervals", col.mesh.intervals), col.mesh.degree
     m = A_theta.shape[0]
     W = np.zeros((m, K * d + m * d))
     for i in range(m):
@@ -186,7 +192,7 @@ class MovingPointModel:
     def __init__(self, col, count: int, equilibrium=None):
         self.col, self.count = col, int(count)
         n_full = col.n_unknowns + 1
-        K, d = col.mesh.intervals, col.mesh.degree
+        K, d = getattr(col, "n_intervals", col.mesh.intervals), col.mesh.degree
         m = self.count
         z = ca.MX.sym("z", col.n_unknowns)
         A_theta = ca.MX.sym("A_theta", m, n_full)
