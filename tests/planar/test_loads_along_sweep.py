@@ -6,6 +6,10 @@ import numpy as np
 import pytest
 
 import prbcas
+from prbcas.planar import compiled
+from prbcas.planar.collocation_loads import discretise_loaded
+from prbcas.planar.newton import NewtonEngine
+from prbcas.planar.solvers import solvers_for
 from prbcas.planar.sweep import _serpentine, continuation_order
 
 S = 100.0
@@ -57,3 +61,23 @@ def test_keywords_on_solve_beams(beam):
                                                   distributed=(0.0, -0.001)))
     assert np.array_equal(res.Z, ref.Z)
     assert res.point_loads.keys() == {50.0} and np.allclose(res.distributed, [[0.0, -0.001]] * 3)
+
+
+@pytest.mark.skipif(compiled.compiler() is None, reason="no C compiler found for the compiled engine")
+def test_compiled_engine_with_loads_along(tmp_path, monkeypatch):
+    """The compiled engine serves loads along the member: the same solutions as the virtual machine, and
+    its recipe tells layouts apart (another arc) but not the load values (they are parameters)."""
+    monkeypatch.setenv("PRBCAS_CACHE_DIR", str(tmp_path))
+    beam = prbcas.Beam.tube(S, 50e3, 1.0, 0.5, curvature=0.004)  # fresh: its own engines
+    loads, mesh = _loads(8), prbcas.Mesh(8, 4)  # a small mesh: a quick compile
+    vm = prbcas.solve_beams(beam, loads, mesh, compiled=False)
+    comp = prbcas.solve_beams(beam, loads, mesh, compiled=True)
+    col = comp.collocation
+    assert solvers_for(col).engine.compiled_path is not None
+    assert np.abs(vm.Z - comp.Z).max() <= 1e-13 and (vm.iterations == comp.iterations).all()
+    recipe = NewtonEngine(col)._recipe()
+    moved = prbcas.LoadSet(loads.wrenches, point_loads={31.0: np.zeros(3), 64.0: np.zeros(3)}, distributed=(0, 1.0))
+    other = discretise_loaded(beam, mesh, moved.along.layout(S))
+    assert NewtonEngine(other)._recipe() != recipe
+    again = prbcas.LoadSet(2 * loads.wrenches, point_loads={30.0: np.ones(3), 64.0: np.zeros(3)}, distributed=(0, 5.0))
+    assert NewtonEngine(discretise_loaded(beam, mesh, again.along.layout(S)))._recipe() == recipe
