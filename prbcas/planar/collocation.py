@@ -29,6 +29,11 @@ Storage is O(K): every operator (nodal θ → θ, θ′ at the Gauss points, the
 at given arc lengths) is one (points × (d+1)) Lagrange block shared by all intervals, and the CasADi
 operators are sparse. Above ``Collocation.DENSE_LIMIT`` unknowns the graphs are MX and the Hessian
 is written out from those operators (SX graphs and AD sparsity detection grow faster than K).
+
+Loads along the member (point wrenches, a distributed force) are the subclass
+:class:`prbcas.planar.collocation_loads.LoadedCollocation`: the same transcription with the internal
+force at every Gauss point and knots at the load arcs (intervals of different widths), the load a
+parameter vector p of :attr:`Collocation.n_params` entries (3, the tip wrench w, here).
 """
 
 from __future__ import annotations
