@@ -166,12 +166,25 @@ def solution_for(beam: Beam, loads=None, solution: BatchSolution | None = None,
         if loads is not None and (len(loads) != len(solution.loads)
                                   or not np.array_equal(np.asarray(loads), solution.loads.wrenches)):
             raise ValueError("solution was computed for other loads")
+        if isinstance(loads, LoadSet) and not _same_along(loads, solution):
+            raise ValueError("solution was computed for other loads along the member")
         return solution
     if loads is None:
         raise ValueError("give loads (a LoadSet) or a precomputed solution")
     if not isinstance(loads, LoadSet):
         loads = LoadSet(loads)
     return solve_beams(beam, loads, mesh=mesh)
+
+
+def _same_along(loads: LoadSet, solution: BatchSolution) -> bool:
+    """Whether ``loads`` has the loads along the member that ``solution`` was solved for."""
+    other = solution.loads.along
+    mine = loads.along
+    if mine.is_empty or other.is_empty:
+        return mine.is_empty and other.is_empty
+    return (np.array_equal(mine.arcs, other.arcs) and (mine.shapes is None) == (other.shapes is None)
+            and (mine.shapes is None or all(a is b or a == b for a, b in zip(mine.shapes, other.shapes)))
+            and np.array_equal(mine.parameters(loads.wrenches), other.parameters(solution.loads.wrenches)))
 
 
 def _load_set(loads, point_loads, distributed) -> LoadSet:

@@ -81,3 +81,15 @@ def test_compiled_engine_with_loads_along(tmp_path, monkeypatch):
     assert NewtonEngine(other)._recipe() != recipe
     again = prbcas.LoadSet(2 * loads.wrenches, point_loads={30.0: np.ones(3), 64.0: np.zeros(3)}, distributed=(0, 5.0))
     assert NewtonEngine(discretise_loaded(beam, mesh, again.along.layout(S)))._recipe() == recipe
+
+
+def test_a_solution_belongs_to_its_loads_along(beam):
+    from prbcas.planar.solve import solution_for
+
+    loads = prbcas.LoadSet(np.zeros((2, 3)), distributed=(0.0, -0.001))
+    res = prbcas.solve_beams(beam, loads)
+    assert solution_for(beam, loads, res) is res
+    for other in (prbcas.LoadSet(np.zeros((2, 3))), prbcas.LoadSet(np.zeros((2, 3)), distributed=(0.0, -0.002)),
+                  prbcas.LoadSet(np.zeros((2, 3)), point_loads={50.0: np.zeros(3)}, distributed=(0.0, -0.001))):
+        with pytest.raises(ValueError, match="other loads along the member"):
+            solution_for(beam, other, res)
