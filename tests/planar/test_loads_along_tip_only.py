@@ -68,6 +68,10 @@ def test_knots_at_the_loads_and_hessian(beam):
     assert np.isin([41.7, 77.0], col.knot_s).all()
     assert np.isclose(col.widths.sum(), S) and np.isclose(col.quad_w.sum(), S)
     assert solvers_for(col).engine.structured  # the structure matched CasADi's derivatives
+    # the residual scale: EI/S + (|F| + Σ|f_j| + ∫|q|)·S + |m| + Σ|m_j|, ∫|qx| = 0.1, ∫|qy| = 0.002·S/2 = 0.1 N
+    force = (0.3 + 0.5) + (0.1 + 0.2) + (0.0 + 0.1) + 0.1 + 0.1
+    expected = float(beam.EI(np.array([0.0]))[0]) / S + force * S + (2.0 + 1.0 + 0.0)
+    assert col.parameter_scale(p) == pytest.approx(expected, rel=1e-13)
     rng = np.random.default_rng(5)
     z = col.z_unloaded + 0.2 * rng.standard_normal(col.n_unknowns)
     H = np.asarray(col.hessian(z, p))
