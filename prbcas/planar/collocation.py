@@ -29,6 +29,11 @@ Storage is O(K): every operator (nodal θ → θ, θ′ at the Gauss points, the
 at given arc lengths) is one (points × (d+1)) Lagrange block shared by all intervals, and the CasADi
 operators are sparse. Above ``Collocation.DENSE_LIMIT`` unknowns the graphs are MX and the Hessian
 is written out from those operators (SX graphs and AD sparsity detection grow faster than K).
+
+Loads along the member (point wrenches, a distributed force) are the subclass
+:class:`prbcas.planar.collocation_loads.LoadedCollocation`: the same transcription with the internal
+force at every Gauss point and knots at the load arcs (intervals of different widths), the load a
+parameter vector p of :attr:`Collocation.n_params` entries (3, the tip wrench w, here).
 """
 
 from __future__ import annotations
@@ -90,6 +95,7 @@ class Collocation(DerivedCache, ShapeEvaluation, PosterioriChecks):
         order = np.argsort(gx)
         self.gauss_w = gw[order] / 2.0  # weights B_j on [0, 1]
         self.n_unknowns = K * d
+        self.n_intervals = K
         self.node_s = np.concatenate(
             [k * self.h + self.h * self.nodes_local[:-1] for k in range(K)] + [[S]]
         )
@@ -179,6 +185,31 @@ class Collocation(DerivedCache, ShapeEvaluation, PosterioriChecks):
         """The weights of the finer rule of :meth:`resolution_gap` (mm), one per point of
         :attr:`check_operator`."""
         return self._w_hi
+
+    # -- the load parameters (a tip wrench here; :mod:`prbcas.planar.collocation_loads` generalises) ---
+    #: No loads along the member: the parameter vector is the tip wrench w (3,).
+    layout = None
+    #: Equal intervals of width :attr:`h` (the shape evaluation's fast path).
+    uniform = True
+
+    @property
+    def n_params(self) -> int:
+        """Length of a load's parameter vector (3: the tip wrench [fx, fy, m])."""
+        return 3
+
+    def parameter_scale(self, w):
+        """:meth:`residual_scale` of a parameter vector (floats, NumPy or CasADi alike)."""
+        return self.residual_scale(w[0], w[1], w[2])
+
+    def parameter_weights(self) -> list:
+        """Weights that turn a parameter step into moment units (N·mm): forces × S (the sweep predictor)."""
+        S = self.beam.length
+        return [S, S, 1.0]
+
+    def test_parameters(self, g_scale: float) -> np.ndarray:
+        """A load of size ``g_scale`` (N·mm) with every parameter nonzero, to check the Newton equations."""
+        S = self.beam.length
+        return g_scale * np.array([0.7 / S, -0.4 / S, 0.5])
 
     def residual_scale(self, fx, fy, m):
         """The one residual scale of the continuum problem (N·mm): EI/S + (|fx| + |fy|)·S + |m|.
