@@ -46,7 +46,7 @@ def planar(args) -> int:
         raise UsageError(f"--wrench takes 3 numbers FX FY M (N, N, N*mm) for a planar member, got {len(args.wrench)}")
     cfg = load_config(args.config)
     solver = args.solver or cfg.solver
-    sol = cli.solve_beam(cfg.beam, args.wrench, mesh=cfg.mesh, solver=solver)
+    sol = cli.solve_beam(cfg.beam, args.wrench, mesh=cfg.mesh, solver=solver, **cfg.along_keywords())
     out = {
         **_outcome(sol),
         "tip": [float(v) for v in sol.tip],
