@@ -77,6 +77,14 @@ def output_dirs(quick: bool, out=None) -> tuple[Path, Path]:
     return res, fig
 
 
+def timings_dir(res_dir) -> Path:
+    """``res_dir/timings``, created: where studies put wall times (machine-dependent; ignored by git, so a
+    rerun leaves the committed results alone)."""
+    path = Path(res_dir) / "timings"
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
 # -- writing (prbcas.io.files) ------------------------------------------------------------------------
 def atomic_write_bytes(path, data: bytes) -> Path:
     """Write ``data`` to ``path`` atomically (:func:`prbcas.io.files.atomic_write_bytes`; umask mode)."""

@@ -24,7 +24,7 @@ Cost. Algorithm 1 is run where N·n² <= :data:`ALG1_MAX_COST` (its cost per ite
 N·n², the per-load Hessian blocks; measured here: 20 s for N = 341, n = 10 and 41 s for N = 100,
 n = 20 on a shared 2-core machine, and the whole study must run in minutes); other cells say
 "not run (cost)". Tables hold no timings and are byte-identical from run to run (IPOPT and MUMPS are
-deterministic); fit times go to ``alg1_vs_alg2_timings`` (machine-dependent).
+deterministic); fit times go to ``timings/alg1_vs_alg2_timings`` (machine-dependent, not committed).
 
 Run ``python -m studies.alg1_vs_alg2 [--quick] [--out DIR]``.
 """
@@ -330,7 +330,7 @@ def main(quick: bool = False, progress: bool = True):
                   "methods of the row evaluated under every protocol ('loads evaluated by all'). 'left out': "
                   "each method's own failures on the N loads (forward equilibrium / tip inverse / tared tip "
                   "inverse). 'tared': the tip pose less the model's unloaded tip offset (`tare=True`).")
-    T.write_table(res_dir, f"{NAME}_timings", ("beam", "N", "n", "method", "fit_time_s"),
+    T.write_table(C.timings_dir(res_dir), f"{NAME}_timings", ("beam", "N", "n", "method", "fit_time_s"),
                   [list(t) for t in timings], "Fit wall times (machine-dependent; not part of the tables above)")
     figure(rows, fig_dir, N_v)
     if progress:

@@ -308,8 +308,6 @@ def write_markdown(rows, models, labels, meta, path: Path):
         f"{meta['EI_over_S']:.4f} N·mm/rad): "
         + "; ".join(f"{k}: {v}" for k, v in meta["alg2_k"].items()) + ".",
         "",
-        f"Run time {meta['time']:.1f} s.",
-        "",
     ]
     C.atomic_write_text(path, "\n".join(out))
 
@@ -384,6 +382,8 @@ def main(quick: bool = False, progress: bool = True) -> list[dict]:
     }
     write_markdown(rows, models, labels, meta, res_dir / f"classic_baselines{suffix}.md")
     plot(models, errors, case, mag, labels, fig_dir / f"classic_baselines{suffix}.png")
+    if progress:  # a wall time is not a result: printed, not stored
+        print(f"classic baselines: {meta['time']:.1f} s (machine-dependent, not stored)")
     return rows
 
 

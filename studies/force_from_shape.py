@@ -122,7 +122,7 @@ def main(quick: bool = False, progress: bool = True) -> dict:
     """Run the study; write the tables and figures; return a summary dict."""
     res_dir, fig_dir = C.output_dirs(quick)
     trials = 3 if quick else 20
-    rows, md_rows, plot_data = [], [], {}
+    rows, md_rows, plot_data, time_rows = [], [], {}, []
     obs_rows, obs_md = [], []
     for member, spec in MEMBERS.items():
         beam, w = spec["beam"](), np.array(spec["wrench"])
@@ -146,11 +146,11 @@ def main(quick: bool = False, progress: bool = True) -> dict:
             bias = np.abs(W0[0] - w) / rng_scale * 100
             label = {"points": "points, s known", "points-unknown-s": "points, s unknown",
                      "curvatures": "curvatures", "tip": "tip pose"}[kind]
-            row = [member, method, label, count, sigma, *err, *sd, *bias, int(good.sum()), trials, t * 1e3]
-            rows.append(row)
+            rows.append([member, method, label, count, sigma, *err, *sd, *bias, int(good.sum()), trials])
+            time_rows.append([member, method, label, count, sigma, t * 1e3])
             md_rows.append([member, method, label, count, T.fmt(sigma, 2),
                             " / ".join(T.fmt(v, 3) for v in err), " / ".join(T.fmt(v, 3) for v in sd),
-                            " / ".join(T.fmt(v, 2) for v in bias), f"{int(good.sum())}/{trials}", T.fmt(t * 1e3, 3)])
+                            " / ".join(T.fmt(v, 2) for v in bias), f"{int(good.sum())}/{trials}"])
             plot_data.setdefault(member, []).append((method, label, count, sigma, err, sd, t))
         # the Cramér-Rao table of the issue, at zero load and at the study's load
         for kind in ("points", "curvatures"):
@@ -170,17 +170,21 @@ def main(quick: bool = False, progress: bool = True) -> dict:
         C.save_figure(fig, fig_dir / f"{NAME}_observability_{member.split()[0].lower()}.png", dpi=120)
     cols = ["member", "method", "sensors", "count", "sigma",
             "rms_err_fx_pct", "rms_err_fy_pct", "rms_err_m_pct", "std_fx_pct", "std_fy_pct", "std_m_pct",
-            "bias_fx_pct", "bias_fy_pct", "bias_m_pct", "successes", "trials", "ms_per_estimate"]
+            "bias_fx_pct", "bias_fy_pct", "bias_m_pct", "successes", "trials"]
     md_cols = ["member", "method", "sensors", "count", "σ", "RMS error fx / fy / m (%)",
-               "reported std fx / fy / m (%)", "noise-free error (%)", "ok", "ms / estimate"]
+               "reported std fx / fy / m (%)", "noise-free error (%)", "ok"]
     notes = (f"{trials} seeded trials per row, every estimate from the unloaded shape; percentages of the load "
              "range (7.5 mN, 7.5 mN, 0.2 N·mm) for the CTR tube, (4 mN, 4 mN, 0.25 N·mm) for the catheter. "
              "'reported std' is the median of the estimator's own .std; 'noise-free error' the error without "
              "noise (the PRB's model error). Failed estimates ('ok' below trials) are left out of the RMS and "
-             "counted. Tip σ_θ = σ/(1 mm) rad. Times: median wall time per estimate in Python on a shared "
-             "2-core machine (the exported C PRB estimator: studies/benchmarks/force_estimation.py).")
-    T.write_table(res_dir, NAME, cols, rows, "Force from shape: estimation error, bound and time per estimate",
-                  notes, md_columns=md_cols, md_rows=md_rows)
+             "counted. Tip σ_θ = σ/(1 mm) rad. Times per estimate (machine-dependent) are written to "
+             "timings/force_from_shape_timings, not here (the exported C PRB estimator: "
+             "studies/benchmarks/force_estimation.py).")
+    T.write_table(res_dir, NAME, cols, rows, "Force from shape: estimation error and bound", notes,
+                  md_columns=md_cols, md_rows=md_rows)
+    T.write_table(C.timings_dir(res_dir), f"{NAME}_timings", ["member", "method", "sensors", "count", "sigma",
+                                                             "ms_per_estimate"], time_rows,
+                  "Median wall time per estimate (ms, Python; machine-dependent, not committed)")
     T.write_table(res_dir, f"{NAME}_observability",
                   ["member", "kind", "sigma", "load", "fx", "fy", "m", "std_fx_pct", "std_fy_pct", "std_m_pct",
                    "issue_fx_pct", "issue_fy_pct", "issue_m_pct"], obs_rows,
