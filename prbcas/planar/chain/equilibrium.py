@@ -73,10 +73,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ...core.checks import real_array
 from ...core.options import ChainOptions
 from ...core.status import Status
 from ..loads import LoadSet
 from .closed_form import ChainArrays
+from .member_loads import LoadedChain, along_rows
 from .newton import continuation, descend, newton
 
 #: The branch rules (module notes); the first is the default.
@@ -225,17 +227,26 @@ def stable(model, Phi, W) -> np.ndarray:
 
 
 def solve_equilibrium(model, wrench, guess=None, options: ChainOptions | None = None,
-                      branch: str = "history") -> Equilibrium:
-    """Equilibria of ``model`` (a :class:`prbcas.PRBModel`) under tip wrench(es) by a branch rule;
-    see the module notes."""
+                      branch: str = "history", point_loads=None, distributed=None) -> Equilibrium:
+    """Equilibria of ``model`` (a :class:`prbcas.PRBModel`) under tip wrench(es) and loads along the
+    member, by a branch rule; see the module notes and :mod:`prbcas.planar.chain.member_loads`."""
     options = options or ChainOptions()
     branch = check_branch(branch)
     W, single, G = _checked_inputs(model, wrench, guess)
     N, n = W.shape[0], model.dof
+    along = along_rows(model, wrench, W, single, point_loads, distributed)
     if N == 0:  # no loads: empty results
         return Equilibrium(np.zeros((0, n)), np.zeros(0, bool), np.zeros(0), np.zeros((0, 3)), np.zeros(0, bool),
                            [], np.zeros(0), np.zeros(0, bool), np.zeros(0), branch)
-    chain = chain_arrays(model)
+    if along is None:
+        return _solve(model, chain_arrays(model), W, single, G, options, branch)
+    return _solve(model, LoadedChain.of(model), along, single, G, options, branch)
+
+
+def _solve(model, chain: ChainArrays, W, single, G, options: ChainOptions, branch: str) -> Equilibrium:
+    """The branch rule over the candidates for the load rows W of ``chain`` (tip wrenches of a
+    :class:`ChainArrays`, per-link loads of a :class:`LoadedChain`)."""
+    N = W.shape[0]
     tol = options.residual_tol
     cands = _candidates(model, chain, W, G, options, branch)
     # candidate indices: 0 Newton from the start, 1 continuation from φ0, 2 continuation from the guess
@@ -282,6 +293,8 @@ def _candidates(model, chain: ChainArrays, W, G, options: ChainOptions, branch: 
 def _from_guess(model, chain: ChainArrays, W, G, rows, Theta0, options: ChainOptions) -> Candidate:
     """The continuation from the guess (module notes) for the loads ``rows``."""
     Wg = np.asarray(model.estimate_wrench(G[rows], return_observable=True)[0]).reshape(-1, 3)
+    if isinstance(chain, LoadedChain):  # the tip wrench holding the guess, as per-link loads
+        Wg = chain.from_tip(Wg)
     Tg, res_g, _ = descend(chain, np.cumsum(G[rows], axis=1), Wg, options)
     held = (res_g <= options.residual_tol) & chain.stable(Tg, Wg)  # the guess's state, stable under w_g
     r = rows[held]
@@ -301,7 +314,8 @@ def _candidate(chain: ChainArrays, W, rows, T, reached, Theta0, options: ChainOp
 def _checked_inputs(model, wrench, guess):
     """(wrenches N×3, whether one wrench was given, guesses N×n or None) of :func:`solve_equilibrium`;
     a non-finite guess entry is replaced by the no-load angle."""
-    W = np.asarray(wrench.wrenches if isinstance(wrench, LoadSet) else wrench, dtype=float)
+    W = real_array(wrench.wrenches if isinstance(wrench, LoadSet) else wrench,
+                   "wrench must be finite [fx, fy, m] rows of numbers (N, N, N·mm)")
     single = W.ndim == 1
     W = np.atleast_2d(W)
     if W.ndim != 2 or W.shape[1] != 3 or not np.isfinite(W).all():
@@ -309,7 +323,7 @@ def _checked_inputs(model, wrench, guess):
     if guess is None or W.shape[0] == 0:
         return W, single, None
     N, n = W.shape[0], model.dof
-    G = np.atleast_2d(np.asarray(guess, float))
+    G = np.atleast_2d(real_array(guess, "guess must be joint angles (numbers, rad)"))
     if G.shape != (N, n):
         raise ValueError(f"guess must be {N}×{n}, got {G.shape}")
     return W, single, np.where(np.isfinite(G), G, model.phi0[None, :])

@@ -183,7 +183,7 @@ class PRBModel(TipStatics):
         return out[0] if single else out
 
     def equilibrium(self, wrench, guess=None, options: ChainOptions | None = None,
-                    branch: str = "history") -> Equilibrium:
+                    branch: str = "history", *, point_loads=None, distributed=None) -> Equilibrium:
         """Deflected joint angles under tip wrench(es): K(φ − φ0) = J(φ)ᵀw, stable, on a branch rule.
 
         Which equilibrium (:mod:`prbcas.planar.chain.equilibrium` states the rules precisely):
@@ -202,6 +202,10 @@ class PRBModel(TipStatics):
         returned one was found (its energy in ``lower_energy``). ``success`` means residual within
         ``options.residual_tol`` *and* stable; ``status`` says how it was reached, or why not.
 
+        Loads along the member (``point_loads``, ``distributed``, or those of a LoadSet) act at the chain
+        points of their arcs (:mod:`prbcas.planar.chain.member_loads`); the equilibrium is then
+        K(φ − φ0) = τ(φ) with the joint torques of all loads.
+
         Parameters
         ----------
         wrench : array_like (3,) or (N, 3), or LoadSet
@@ -209,12 +213,16 @@ class PRBModel(TipStatics):
             Joint angles to start from (e.g. the previous state of a load history).
         options : ChainOptions, optional
         branch : {"history", "lowest-energy"}
+        point_loads : sequence of (s, fx, fy, m), or mapping, optional
+            Point wrenches at arcs 0 < s <= S (one wrench: tuples; several: ``LoadSet``'s mapping form).
+        distributed : pair (qx, qy), or (N, 2) array, optional
+            Distributed force (N/mm), numbers or profiles of s.
 
         Returns
         -------
         Equilibrium
         """
-        return solve_equilibrium(self, wrench, guess, options or ChainOptions(), branch)
+        return solve_equilibrium(self, wrench, guess, options or ChainOptions(), branch, point_loads, distributed)
 
     # -- serialisation -----------------------------------------------------------------------------
     def to_dict(self) -> dict:
