@@ -54,6 +54,21 @@ e_fx / e_fy / e_m in %: paper 0.137 / 0.0168 / 0.595; "ik"/max 24.9 / 14.5 / 3.0
 12.4 / 7.27 / 3.00; "ik-jacobian"/max 0.0174 / 0.0118 / 0.0008; "equilibrium" ≈ 1e-12. None
 reproduces Table V.
 
+Loads along the member
+----------------------
+A load set with point loads or a distributed force (:class:`prbcas.LoadSet`) is evaluated as it is: the
+chain's forward equilibrium carries all its loads (:mod:`prbcas.planar.chain.member_loads`), so e_x, e_y,
+e_θ compare the two models under the same loads. The force errors read the *tip wrench* with the loads
+along the member known (a sensor calibrated for the member's weight, or a known contact): Jᵀŵ = KΔφ −
+τ_along(φ), τ_along the joint torques of the point and distributed loads at the φ of the reading, and
+e_fx, e_fy, e_m are those of ŵ as above (normalised by the tip wrenches). With a distributed force the
+result also has ``e_q``: its *magnitude* read from the deflection, the tip and point loads known, as the
+least-squares scale λ̂ of its joint torques τ_q(φ) in KΔφ − τ_tip − τ_points; e_q = mean |λ̂ − 1|·Q / max Q
+(percent; Q = ‖∫₀^S q ds‖ the total distributed force of each load, N; ``"range"``: over max Q − min Q),
+under ``absolute_errors["q"]`` (N) and ``normalisers["q"]``; ``per_load["q_magnitude_estimate"]`` is
+λ̂·Q. ``wrench_estimate="tip"`` is refused for such sets: the tip pose alone cannot tell a tip wrench
+from loads along the member.
+
 Left-out loads
 --------------
 A load is used for the position errors only if its continuum solve converged and the chain's
@@ -74,6 +89,7 @@ import numpy as np
 
 from . import BatchSolution, Beam, Mesh
 from .chain import PRBModel
+from .chain.member_loads import chain_arcs, chain_length, load_torques
 from .chain.tip_ik import tip_inverse
 from .fit.joints import inverse_kinematics, model_joint_arc_lengths
 from .solve import solution_for
@@ -158,13 +174,14 @@ def evaluate(model: PRBModel, beam: Beam, loads=None, solution: BatchSolution | 
         raise ValueError("every continuum solve failed; no errors can be computed")
     W = good.loads.wrenches
     S = float(beam.length)
+    along = _along(model, good.loads, wrench_estimate)
     tips, phi_ik = _continuum_ik(model, good, S)
     offset = tip_offset(model, good) if tare else np.zeros(3)
-    eq = model.equilibrium(W, guess=phi_ik)
+    eq = model.equilibrium(W if along is None else good.loads, guess=phi_ik)
     ok = np.asarray(eq.success, dtype=bool) & np.asarray(eq.stable, dtype=bool)
     n_unstable = int((np.asarray(eq.success, dtype=bool) & ~np.asarray(eq.stable, dtype=bool)).sum())
     norms = _normalisers(good, tips, S, theta_scale, force_normaliser)
-    w_hat, used_w, n_fail_tip = _wrench_estimate(model, wrench_estimate, phi_ik, tips + offset, eq, ok)
+    w_hat, used_w, n_fail_tip = _wrench_estimate(model, wrench_estimate, phi_ik, tips + offset, eq, ok, along)
     dp = np.abs(tips[ok] - eq.tip[ok])
     dw = np.abs(W - w_hat)[used_w]
     out = {
@@ -181,11 +198,20 @@ def evaluate(model: PRBModel, beam: Beam, loads=None, solution: BatchSolution | 
         "tare": bool(tare),
         "tip_offset": offset.tolist(),
     }
+    q_hat = None
+    if along is not None and along[0].shapes is not None:
+        e_q, abs_q, norm_q, q_hat = _distributed_error(model, along, wrench_estimate, phi_ik, eq, used_w,
+                                                       force_normaliser)
+        out["e_q"], out["absolute_errors"]["q"], out["normalisers"]["q"] = e_q, abs_q, norm_q
+        if e_q is None:
+            out["not_applicable"].append("e_q")
     _warn_left_out(out, n_entered)
     if details:
         out["per_load"] = {"wrench": W, "tip": tips, "prb_tip": eq.tip, "equilibrium_ok": ok,
                            "wrench_estimate": w_hat, "wrench_estimate_ok": used_w, "phi_ik": phi_ik,
                            "phi_eq": eq.phi}
+        if q_hat is not None:
+            out["per_load"]["q_magnitude_estimate"] = q_hat
     return out
 
 
@@ -272,17 +298,65 @@ def _normalisers(good: BatchSolution, tips: np.ndarray, S: float, theta_scale: f
             "m": _pos_or_none(wnorm[2])}
 
 
-def _wrench_estimate(model: PRBModel, wrench_estimate: str, phi_ik, tips, eq, ok):
+def _wrench_estimate(model: PRBModel, wrench_estimate: str, phi_ik, tips, eq, ok, along=None):
     """(ŵ N×3, which loads the force errors use, how many tip inverses failed) of one reading of
-    ŵ = J⁻ᵀKΔφ (module notes)."""
-    if wrench_estimate == "ik":
-        return model.estimate_wrench(phi_ik), np.ones(len(phi_ik), dtype=bool), 0
+    ŵ = J⁻ᵀKΔφ (module notes); with loads along the member (``along``), of Jᵀŵ = KΔφ − τ_along(φ)."""
     if wrench_estimate == "tip":
         _, w_hat, used_w = tip_inverse(model, tips)
         return w_hat, used_w, int((~used_w).sum())
+    phi, dphi, used = _reading(model, wrench_estimate, phi_ik, eq, ok)
+    if along is not None:  # the loads along the member are known: their torques are not the tip's
+        dphi = dphi - _along_torques(model, along, phi, tip=False, points=True, distributed=True) / model.stiffness
+    return model.estimate_wrench(phi, delta_phi=dphi), used, 0
+
+
+def _reading(model: PRBModel, wrench_estimate: str, phi_ik, eq, ok):
+    """(φ where J is taken, Δφ, loads used) of the readings "ik", "ik-jacobian" and "equilibrium"."""
+    if wrench_estimate == "ik":
+        return phi_ik, phi_ik - model.phi0[None, :], np.ones(len(phi_ik), dtype=bool)
     if wrench_estimate == "ik-jacobian":
-        return model.estimate_wrench(phi_ik, delta_phi=eq.phi - model.phi0[None, :]), ok, 0
-    return model.estimate_wrench(eq.phi), ok, 0  # "equilibrium"
+        return phi_ik, eq.phi - model.phi0[None, :], ok
+    return eq.phi, eq.phi - model.phi0[None, :], ok  # "equilibrium"
+
+
+def _along(model: PRBModel, loads, wrench_estimate: str):
+    """(layout, parameters, joint arcs) of the loads along the member on the model's chain, or None."""
+    if loads.along.is_empty:
+        return None
+    if wrench_estimate == "tip":
+        raise ValueError("wrench_estimate='tip' reads a tip wrench from the tip pose alone, which cannot tell it "
+                         "from loads along the member; use 'ik' (the loads along the member known)")
+    sigma = chain_arcs(model)
+    return loads.along.layout(chain_length(sigma)), loads.along.parameters(loads.wrenches), sigma
+
+
+def _along_torques(model: PRBModel, along, phi, *, tip: bool, points: bool, distributed: bool) -> np.ndarray:
+    """Joint torques (N, n) at φ of the selected parts of the loads (tip wrench, point loads, distributed)."""
+    layout, P, sigma = along
+    c, n_pts = 3, layout.arcs.size
+    P = np.array(P, dtype=float)
+    P[:, :c] *= tip
+    P[:, c:c * (1 + n_pts)] *= points
+    P[:, c * (1 + n_pts):] *= distributed
+    return np.atleast_2d(load_torques(model, phi, layout, P, sigma))
+
+
+def _distributed_error(model: PRBModel, along, wrench_estimate: str, phi_ik, eq, used, force_normaliser: str):
+    """(e_q %, its absolute mean (N), normaliser (N), the estimates ‖∫q̂‖ (N,)): the distributed force's
+    magnitude read from the deflection, the tip and point loads known (module notes)."""
+    layout, P, _ = along
+    phi, dphi, _ = _reading(model, wrench_estimate, phi_ik, eq, np.ones(len(phi_ik), bool))
+    rest = model.stiffness * dphi - _along_torques(model, along, phi, tip=True, points=True, distributed=False)
+    t_q = _along_torques(model, along, phi, tip=False, points=False, distributed=True)
+    den = (t_q * t_q).sum(axis=1)
+    lam = np.where(den > 0, (t_q * rest).sum(axis=1) / np.where(den > 0, den, 1.0), 1.0)
+    cols = slice(3 * (1 + layout.arcs.size), None)
+    P_q = np.zeros_like(P)
+    P_q[:, cols] = P[:, cols]
+    total = np.linalg.norm(P_q @ layout.force_operator([0.0])[0].T, axis=1)  # ‖∫₀^S q ds‖ per load (N)
+    err = (np.abs(lam - 1.0) * total)[used]
+    norm = _pos_or_none(float(total.max() if force_normaliser == "max" else total.max() - total.min()))
+    return _percent(err, norm), (float(err.mean()) if err.size else None), norm, lam * total
 
 
 def _errors(dp: np.ndarray, dw: np.ndarray, norms: dict) -> dict:

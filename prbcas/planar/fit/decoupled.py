@@ -40,6 +40,7 @@ import numpy as np
 from ...core.status import Status
 from .. import BatchSolution, Beam, Mesh
 from ..chain import PRBModel
+from ..chain.member_loads import chain_length, load_torques
 from ..solve import solution_for
 from .errors import POOR_FIT_RESIDUAL, FitError, FitWarning
 from .joints import check_dof, check_lengths, inverse_kinematics, joint_arc_lengths
@@ -136,24 +137,53 @@ def _fit_one(beam: Beam, sol: BatchSolution, n: int, lengths, n_failed: int, lin
     t0 = time.perf_counter()
     s = joint_arc_lengths(check_lengths(lengths, n, beam.length))
     s[-1] = beam.length  # the cumulative sum may round past S
-    unloaded = sol.unloaded.shape(s)  # (n+1)×3: x, y, θ
+    model = fit_shapes(s, sol.unloaded.shape(s), sol.shape(s), float(sol.unloaded.tip[2]), sol.loads, links,
+                       beam.length)
+    model.info["n_failed"] = int(n_failed)
+    model.info["fit_time"] = time.perf_counter() - t0
+    return model
+
+
+def fit_shapes(s: np.ndarray, unloaded: np.ndarray, shapes: np.ndarray, tip_angle0: float, loads, links: str,
+               length: float) -> PRBModel:
+    """Algorithm 2 from the continuum's shapes at the joint arcs: Eq. (10) IK, Eq. (14) stiffness.
+
+    Parameters
+    ----------
+    s : ndarray (n+1,)
+        Joint arc lengths s_0 = 0, ..., s_n = S (mm).
+    unloaded : ndarray (n+1, 3)
+        The no-load shape (x, y, θ) at ``s``.
+    shapes : ndarray (N, n+1, 3)
+        The shapes under the loads.
+    tip_angle0 : float
+        The continuum's no-load tip angle (rad).
+    loads : LoadSet
+        The loads; with loads along the member, the joint torques of Eq. (14) are those of all loads,
+        τ_i = Σ_j J_i(s_j)ᵀ w_j + ∫ J_i(s)ᵀ q(s) ds (:func:`prbcas.planar.chain.member_loads.load_torques`).
+    links : {"arc", "chord"}
+    length : float
+        The member's arc length S (mm).
+    """
+    n = s.size - 1
     phi0 = inverse_kinematics(unloaded)
-    tip_offset = float(sol.unloaded.tip[2] - phi0.sum())
+    tip_offset = float(tip_angle0 - phi0.sum())
     if links == "arc":
         l = np.diff(s)
     else:  # the chords of the unloaded centreline between consecutive joints
         l = np.hypot(*np.diff(unloaded[:, :2], axis=0).T)
-        if (l <= 1e-12 * beam.length).any():
-            bad = np.flatnonzero(l <= 1e-12 * beam.length) + 1
+        if (l <= 1e-12 * length).any():
+            bad = np.flatnonzero(l <= 1e-12 * length) + 1
             raise FitError(f"the unloaded centreline closes on itself over segments {bad.tolist()}: their chords "
                            "have zero length; use links='arc' or other segment lengths")
-    phi = inverse_kinematics(sol.shape(s))  # N×n, from the N×(n+1)×3 shapes
+    phi = inverse_kinematics(shapes)  # N×n, from the N×(n+1)×3 shapes
     dphi = phi - phi0[None, :]
     provisional = PRBModel(l, np.ones(n), phi0, tip_offset)
-    tau = provisional.torques(phi, sol.loads.wrenches)  # J(φ^q)ᵀ w^q with this chain's links, N×n
+    tau = _joint_torques(provisional, phi, loads, s)
     k = eq14_stiffness(tau, dphi)
     residual = k[None, :] * dphi - tau
     rho = np.sqrt((residual**2).sum(axis=0) / np.maximum((tau**2).sum(axis=0), np.finfo(float).tiny))
+    N = phi.shape[0]
     info = {
         "method": "decoupled (Algorithm 2)",
         # the provenance keys of Algorithm 1 that apply to a closed form (Eq. 14 is solved exactly, once)
@@ -163,15 +193,25 @@ def _fit_one(beam: Beam, sol: BatchSolution, n: int, lengths, n_failed: int, lin
         "n_unknowns": int(n),  # the stiffnesses k_i; the joint angles come from the continuum (Eq. 10)
         "links": links,
         "joint_arc_lengths": s.tolist(),
-        "n_loads": int(len(sol)),
-        "n_failed": int(n_failed),
-        "E_f": float((residual**2).sum() / len(sol)),
+        "n_loads": int(N),
+        "n_failed": 0,
+        "E_f": float((residual**2).sum() / N),
         "relative_residual": rho.tolist(),
-        "fit_time": time.perf_counter() - t0,
+        "fit_time": 0.0,
     }
+    if not loads.along.is_empty:
+        info["loads_along_member"] = True
     if rho.max() > POOR_FIT_RESIDUAL:
-        info["fit_warning"] = _poor_fit_message(n, rho, sol)
+        info["fit_warning"] = _poor_fit_message(n, rho, N, float(np.abs(shapes[:, -1, 2] - tip_angle0).max()))
     return PRBModel(l, k, phi0, tip_offset, info=info)
+
+
+def _joint_torques(provisional: PRBModel, phi: np.ndarray, loads, s: np.ndarray) -> np.ndarray:
+    """τ^q of Eq. (14): J(φ^q)ᵀ w^q for tip loads (Eq. 7), the torques of all loads with loads along the member."""
+    if loads.along.is_empty:
+        return provisional.torques(phi, loads.wrenches)  # J(φ^q)ᵀ w^q with this chain's links, N×n
+    layout = loads.along.layout(chain_length(s))
+    return load_torques(provisional, phi, layout, loads.along.parameters(loads.wrenches), sigma=s)
 
 
 def eq14_stiffness(tau: np.ndarray, dphi: np.ndarray) -> np.ndarray:
@@ -209,10 +249,9 @@ def eq14_stiffness(tau: np.ndarray, dphi: np.ndarray) -> np.ndarray:
     return k
 
 
-def _poor_fit_message(n: int, rho: np.ndarray, sol: BatchSolution) -> str:
+def _poor_fit_message(n: int, rho: np.ndarray, n_loads: int, turn: float) -> str:
     worst = int(np.argmax(rho))
-    turn = float(np.abs(sol.tips[:, 2] - sol.unloaded.tip[2]).max())
-    return (f"the {n}-DoF fit represents the member poorly over its {len(sol)} loads: at joint {worst + 1} "
+    return (f"the {n}-DoF fit represents the member poorly over its {n_loads} loads: at joint {worst + 1} "
             f"the spring misses {100 * rho[worst]:.0f}% of the joint torque (relative residual of Eq. 14 "
             f"> {100 * POOR_FIT_RESIDUAL:.0f}%; the tip turns up to {turn:.3g} rad from its no-load angle). "
             "Use more DoF or a narrower load range.")
