@@ -161,3 +161,10 @@ def test_the_shooting_reference_meets_the_small_deflection_closed_forms():
     assert elastica([0, 0, 0], [], (0, -q), [S])[0, 1] == pytest.approx(-q * S**4 / (8 * EI), rel=1e-6)
     y = elastica([0, 0, 0], [(a, 0.0, P, 0.0)], (0, 0), [a])[0, 1]
     assert y == pytest.approx(P * a**3 / (3 * EI), rel=1e-6)
+
+
+def test_algorithm_1_refuses_loads_along_the_member_saying_why():
+    beam = prbcas.Beam(S, EI)
+    with pytest.raises(ValueError, match="Algorithm 1.*tip loads only.*use fit_prb") as err:
+        prbcas.fit_prb_coupled(beam, loads_under_weight([0.001], [[0, 0.01, 0]]), 3)
+    assert "\n" not in str(err.value)

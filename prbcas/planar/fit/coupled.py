@@ -157,6 +157,7 @@ def fit_prb_coupled(beam: Beam, loads=None, dof: int = 3, *, options: CoupledOpt
     opts = (options or CoupledOptions()).with_overrides(
         start=start, hessian=hessian, max_iter=max_iter, weight=weight, regularization=regularization, k_max=k_max,
         tol=tol, max_wall_time=max_wall_time, ipopt_options=ipopt_options, formulation=formulation)
+    refuse_loads_along(loads if solution is None else solution.loads)
     sol = solution_for(beam, loads, solution, mesh)
     if not sol.success.any():
         raise ValueError(f"all {len(sol)} continuum solves failed; nothing to fit")
@@ -171,6 +172,21 @@ def fit_prb_coupled(beam: Beam, loads=None, dof: int = 3, *, options: CoupledOpt
         return out, {"phi": phis if opts.many else phis[0], "wrenches": nlp.W, "tips": nlp.tips,
                      "stats": all_stats if opts.many else all_stats[0]}
     return out
+
+
+def refuse_loads_along(loads) -> None:
+    """ValueError for a load set with point loads or a distributed force: Algorithm 1 does not fit those.
+
+    Its NLP moves the joints' arc lengths σ, so the chain point where a load along the member acts (the
+    same fraction of the link holding its arc, :mod:`prbcas.planar.chain.member_loads`) would move with σ,
+    and the torque terms of Eq. (8) (:mod:`.coupled_terms`) hold the tip wrench only.
+    """
+    along = getattr(loads, "along", None)
+    if along is not None and not along.is_empty:
+        raise ValueError("fit_prb_coupled (Algorithm 1) takes tip loads only: its joints move along the member "
+                         "during the fit, and the torques of point loads and distributed forces (which act at "
+                         "the chain points of their arcs) are not in its NLP; use fit_prb (Algorithm 2), which "
+                         "fits them")
 
 
 def _solve_weights(nlp, solver, x0, opts: CoupledOptions, setup_time: float, n_failed: int, n_start_failed: int):
