@@ -194,3 +194,23 @@ def test_loads_twice_and_a_guess_of_strings_are_refused():
         m.equilibrium(LoadSet([[0, 0.1, 0]], point_loads={5.0: [0, 1, 0]}), point_loads=[(5.0, 0, 1, 0)])
     with pytest.raises(ValueError, match="guess"):
         m.equilibrium([0, 0.1, 0], guess=["a", "b", "c", "d"])
+
+
+def test_the_lumped_symbolic_form_gives_the_same_residual_and_energy():
+    from prbcas.planar.chain.member_loads import load_rows
+    from prbcas.planar.chain.symbolic import loaded_chain_functions
+
+    m = model(2.0)
+    points = [(s + 2.0, *w) for s, *w in POINTS]
+    layout, p = one_load(float(m.total_length), PLANAR, TIP, points, Q)
+    g = load_rows(m, layout, p)[0]
+    phi = m.phi0 + np.array([0.3, -0.2, 0.5, 0.1])
+    f = loaded_chain_functions(m.dof)
+    r = np.asarray(f["residual"](phi, g, m.parameters)).ravel()
+    ref = m.stiffness * (phi - m.phi0) - reference_torques(m, phi, TIP, points, lambda s: Q)
+    np.testing.assert_allclose(r, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+    eq = m.equilibrium(TIP, point_loads=points, distributed=Q)
+    assert float(f["energy"](eq.phi, g, m.parameters)) == pytest.approx(eq.energy, rel=1e-12)
+    tip_g = load_rows(m, one_load(float(m.total_length), PLANAR, TIP)[0], TIP)[0]
+    V_tip = float(m.function("energy")(phi, TIP, m.parameters))
+    assert float(f["energy"](phi, tip_g, m.parameters)) == pytest.approx(V_tip, rel=1e-12)

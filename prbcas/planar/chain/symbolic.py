@@ -66,6 +66,36 @@ def chain_functions(n: int) -> dict:
 
 
 @functools.cache
+def loaded_chain_functions(n: int) -> dict:
+    """The chain under loads along the member in the lumped, exact per-link form g = [G_x (n), G_y (n), M (n), c0].
+
+    Dead loads (tip wrench, point wrenches, distributed force) act on the chain only through these
+    constant per-link loads (:mod:`prbcas.planar.chain.member_loads`; ``load_rows`` computes g), so
+    ``residual(φ, g, par) → K(φ − φ0) − τ(φ; g)``, ``torque``, ``energy`` and ``residual_jacobian`` with
+    this one extra input describe the chain under any such load; a tip wrench w alone is g = [fx·1, fy·1,
+    m·e_n, fx·l0 + m·φ_{n+1}]. The tip-only Functions of :func:`chain_functions` are unchanged.
+    """
+    phi = ca.SX.sym("phi", n)
+    g = ca.SX.sym("g", 3 * n + 1)
+    par = ca.SX.sym("par", 3 * n + 2)
+    l, k, phi0 = par[0:n], par[n:2 * n], par[2 * n:3 * n]
+    gx, gy, m, c0 = g[0:n], g[n:2 * n], g[2 * n:3 * n], g[3 * n]
+    theta = ca.cumsum(phi)
+    work = ca.dot(l, gx * ca.cos(theta) + gy * ca.sin(theta)) + ca.dot(m, theta) + c0
+    tau = ca.gradient(work, phi)
+    dphi = phi - phi0
+    residual = k * dphi - tau
+    args, names = [phi, g, par], ["phi", "g", "par"]
+    return {
+        "torque": ca.Function("prb_load_torque", args, [tau], names, ["tau"]),
+        "residual": ca.Function("prb_load_residual", args, [residual], names, ["r"]),
+        "energy": ca.Function("prb_load_energy", args, [0.5 * ca.dot(k * dphi, dphi) - work], names, ["V"]),
+        "residual_jacobian": ca.Function("prb_load_residual_jacobian", args, [ca.jacobian(residual, phi)], names,
+                                         ["dr"]),
+    }
+
+
+@functools.cache
 def chain_newton(n: int, options: ChainOptions | None = None) -> ca.Function:
     """CasADi's 'newton' rootfinder on the residual K(φ − φ0) − J(φ)ᵀw of an n-joint chain.
 
