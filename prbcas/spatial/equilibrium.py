@@ -1,4 +1,5 @@
-"""The result of a spatial chain equilibrium solve (:meth:`prbcas.spatial.SpatialPRBModel.equilibrium`)."""
+"""The result of a spatial chain equilibrium solve (:meth:`prbcas.spatial.SpatialPRBModel.equilibrium`, and
+:func:`prbcas.spatial.chain_loads.loaded_equilibrium` under loads along the rod)."""
 
 from __future__ import annotations
 
@@ -18,8 +19,9 @@ class SpatialEquilibrium:
         Joint coordinates (rotation vectors) solving K(φ − φ0) = J(φ)ᵀw. (``q`` is the deprecated
         name of the previous release.)
     energy : ndarray (N,)
-        The potential ½ Σ k (φ − φ0)² − F·p̂ (N·mm) where the load is a pure force; NaN where it has
-        a moment (a dead moment in 3D has no potential).
+        The potential ½ Σ k (φ − φ0)² − F·p̂ (N·mm) where the load is a pure force (with loads along
+        the rod, minus the work of all its forces); NaN where it has a moment (a dead moment in 3D has
+        no potential).
     tip_position : ndarray (N, 3)
     tip_rotation : ndarray (N, 3, 3)
     success : ndarray of bool
