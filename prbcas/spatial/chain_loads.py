@@ -29,7 +29,7 @@ from ..core.checks import real_array
 from ..core.member_loads import SPATIAL, AlongMember, LoadLayout, parse_point_loads
 from ..core.options import ChainOptions
 from ..planar.chain.equilibrium import Candidate, candidate, check_branch, outcomes, pick_branch
-from ..planar.chain.member_loads import GAUSS_NODES, _locate, chain_length
+from ..planar.chain.member_loads import GAUSS_NODES, chain_length, locate_arcs
 from ..planar.chain.newton import CHAIN_RAMP, STEP_ITERATIONS, follow_path, settle
 from .equilibrium import SpatialEquilibrium
 from .loads import SpatialLoadSet
@@ -104,7 +104,7 @@ def load_operator(layout: LoadLayout, n: int, sigma: np.ndarray, nodes: int = GA
 
     force(n, 1.0, 0, 1.0)
     B[3 * n + 3 * (n - 1):, 3:6] += np.eye(3)
-    js, ts = _locate(sigma, layout.arcs)
+    js, ts = locate_arcs(sigma, layout.arcs)
     for a, (j, t) in enumerate(zip(js.tolist(), ts.tolist())):
         c = 6 * (1 + a)
         j = max(j, 1)

@@ -214,3 +214,20 @@ def test_the_lumped_symbolic_form_gives_the_same_residual_and_energy():
     tip_g = load_rows(m, one_load(float(m.total_length), PLANAR, TIP)[0], TIP)[0]
     V_tip = float(m.function("energy")(phi, TIP, m.parameters))
     assert float(f["energy"](phi, tip_g, m.parameters)) == pytest.approx(V_tip, rel=1e-12)
+
+
+def test_an_axial_weight_past_buckling_buckles_towards_the_lateral_load_and_is_stable():
+    m = PRBModel([10.0] * 4, [50.0] * 4, [0.0] * 4)
+    straight = np.zeros(4)  # an equilibrium of the axial load, unstable past buckling
+    r = m.stiffness * straight - reference_torques(m, straight, np.zeros(3), (), lambda s: (-0.5, 0.0))
+    assert np.abs(r).max() < 1e-12
+    for side in (1.0, -1.0):
+        eq = m.equilibrium([0.0, 0.0, 0.0], point_loads=[(20.0, 0.0, side * 1e-3, 0.0)], distributed=(-0.5, 0.0))
+        assert eq.success and eq.stable
+        assert side * eq.tip[1] > 1.0  # buckled, towards the lateral load
+        ref = reference_equilibrium(m, np.zeros(3), [(20.0, 0.0, side * 1e-3, 0.0)], lambda s: (-0.5, 0.0),
+                                    start=eq.phi)
+        np.testing.assert_allclose(eq.phi, ref, rtol=0, atol=1e-8)
+    lowest = m.equilibrium([0.0, 0.0, 0.0], point_loads=[(20.0, 0.0, 1e-3, 0.0)], distributed=(-0.5, 0.0),
+                           branch="lowest-energy")
+    assert lowest.success and lowest.stable and lowest.energy <= eq.energy + 1e-9 * 50

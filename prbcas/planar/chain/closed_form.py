@@ -72,8 +72,8 @@ class ChainArrays:
         """J = ∂p̂/∂φ (N×3×n) from absolute angles: reverse cumulative sums."""
         c, s = cs or self.trig(Theta)
         J = np.empty((Theta.shape[0], 3, self.n))
-        J[:, 0] = -_reverse_cumsum(self.l * s)
-        J[:, 1] = _reverse_cumsum(self.l * c)
+        J[:, 0] = -reverse_cumsum(self.l * s)
+        J[:, 1] = reverse_cumsum(self.l * c)
         J[:, 2] = 1.0
         return J
 
@@ -81,7 +81,7 @@ class ChainArrays:
         """τ = J(φ)ᵀw (N×n), Eq. (7), from absolute angles and wrenches W (N×3)."""
         c, s = cs or self.trig(Theta)
         lever = (W[:, 1:2] * c - W[:, 0:1] * s) * self.l
-        return _reverse_cumsum(lever) + W[:, 2:3]
+        return reverse_cumsum(lever) + W[:, 2:3]
 
     # -- potential, its gradient and Hessian in θ -----------------------------------------------
     def energy(self, Theta: np.ndarray, W: np.ndarray, cs=None) -> np.ndarray:
@@ -124,7 +124,7 @@ class ChainArrays:
 
     def stable(self, Theta: np.ndarray, W: np.ndarray, cs=None) -> np.ndarray:
         """True where every pivot exceeds 1e-12·max k (∇²V positive definite)."""
-        return _positive(self.pivots(Theta, W, cs), self.k_max)
+        return positive_pivots(self.pivots(Theta, W, cs), self.k_max)
 
     def convex(self, W: np.ndarray) -> np.ndarray:
         """True where V is strictly convex in θ for *every* configuration under the wrench.
@@ -134,15 +134,15 @@ class ChainArrays:
         guess finds the equilibrium the load continuation would reach, and no other exists.
         """
         f = np.hypot(W[:, 0], W[:, 1])
-        return _positive(tridiagonal_ldl(self.hess_diag0 - f[:, None] * self.l, self.hess_off), self.k_max)
+        return positive_pivots(tridiagonal_ldl(self.hess_diag0 - f[:, None] * self.l, self.hess_off), self.k_max)
 
 
-def _positive(d: np.ndarray, k_max: float) -> np.ndarray:
+def positive_pivots(d: np.ndarray, k_max: float) -> np.ndarray:
     with np.errstate(invalid="ignore"):
         return np.isfinite(d).all(axis=1) & (d.min(axis=1) > 1e-12 * k_max)
 
 
-def _reverse_cumsum(A: np.ndarray) -> np.ndarray:
+def reverse_cumsum(A: np.ndarray) -> np.ndarray:
     """Σ_{j≥i} A_j along the rows."""
     return np.cumsum(A[:, ::-1], axis=1)[:, ::-1]
 

@@ -36,10 +36,10 @@ from numpy.polynomial import legendre as npleg
 
 from ...core.member_loads import PLANAR, AlongMember, LoadLayout, parse_point_loads
 from ..loads import LoadSet
-from .closed_form import ChainArrays, _positive, _reverse_cumsum, tridiagonal_ldl
+from .closed_form import ChainArrays, positive_pivots, reverse_cumsum, tridiagonal_ldl
 
 __all__ = ["GAUSS_NODES", "LoadedChain", "along_rows", "chain_arcs", "chain_length", "load_operator", "load_rows",
-           "load_torques", "tip_rows"]
+           "load_torques", "locate_arcs", "tip_rows"]
 
 #: Gauss-Legendre nodes per link for a distributed force (exact for polynomial shapes up to degree 14).
 GAUSS_NODES = 8
@@ -61,7 +61,7 @@ def chain_arcs(model) -> np.ndarray:
     return sigma if sigma.size == model.dof + 1 else np.concatenate([[model.base_length], sigma])
 
 
-def _locate(sigma: np.ndarray, s: np.ndarray):
+def locate_arcs(sigma: np.ndarray, s: np.ndarray):
     """(link index j (1..n, 0 for the rigid base), fraction t) of arcs s (module notes)."""
     s = np.asarray(s, dtype=float)
     j = np.searchsorted(sigma, s, side="left")  # s in (σ_{j−1}, σ_j]
@@ -98,7 +98,7 @@ def load_operator(layout: LoadLayout, n: int, sigma: np.ndarray, base_length: fl
         _add(B, n, l0, n, 1.0, comp, comp, 1.0)
     B[3 * n - 1, 2] += 1.0
     B[3 * n, 2] += tip_offset
-    js, ts = _locate(sigma, layout.arcs)
+    js, ts = locate_arcs(sigma, layout.arcs)
     for a, (j, t) in enumerate(zip(js.tolist(), ts.tolist())):
         c = 3 * (1 + a)
         for comp in (0, 1):
@@ -180,7 +180,7 @@ class LoadedChain(ChainArrays):
         """τ = −∂V_load/∂φ (N×n)."""
         c, s = cs or self.trig(Theta)
         Gx, Gy, M, _ = self.split(W)
-        return _reverse_cumsum((Gy * c - Gx * s) * self.l + M)
+        return reverse_cumsum((Gy * c - Gx * s) * self.l + M)
 
     def energy(self, Theta, W, cs=None):
         """V = ½(φ − φ0)ᵀK(φ − φ0) + V_load per row (N,)."""
@@ -208,7 +208,7 @@ class LoadedChain(ChainArrays):
     def convex(self, W):
         """True where V is strictly convex in θ for every configuration (DᵀKD − diag(l_k |G_k|) ≻ 0)."""
         Gx, Gy, _, _ = self.split(W)
-        return _positive(tridiagonal_ldl(self.hess_diag0 - np.hypot(Gx, Gy) * self.l, self.hess_off), self.k_max)
+        return positive_pivots(tridiagonal_ldl(self.hess_diag0 - np.hypot(Gx, Gy) * self.l, self.hess_off), self.k_max)
 
 
 def chain_length(sigma) -> float:
