@@ -168,3 +168,22 @@ def test_algorithm_1_refuses_loads_along_the_member_saying_why():
     with pytest.raises(ValueError, match="Algorithm 1.*tip loads only.*use fit_prb") as err:
         prbcas.fit_prb_coupled(beam, loads_under_weight([0.001], [[0, 0.01, 0]]), 3)
     assert "\n" not in str(err.value)
+
+
+def test_the_force_readings_with_loads_along_recover_the_tip_wrench_and_the_weight():
+    # "measured" shapes that are a chain's own equilibria (scipy): the readings must be exact
+    from prbcas.planar.metrics import _along, _distributed_error, _wrench_estimate
+    from tests.planar.test_chain_loads_equilibrium import reference_equilibrium
+
+    model = PRBModel([12.5] * 4, [70.0, 55.0, 40.0, 30.0], [0.0] * 4)
+    tips = [[0.0, 0.05, 0.0], [0.02, -0.04, 0.3], [0.0, 0.03, -0.5]]
+    loads = loads_under_weight([0.002, 0.004, 0.001], tips)
+    P = loads.along.point_loads()[30.0]
+    phi = np.array([reference_equilibrium(model, loads.wrenches[i], [(30.0, *P[i])],
+                                          lambda s, i=i: loads.distributed[i]) for i in range(3)])
+    along = _along(model, loads, "ik")
+    w_hat, used, _ = _wrench_estimate(model, "ik", phi, None, None, None, along)
+    np.testing.assert_allclose(w_hat, loads.wrenches, rtol=0, atol=1e-9)
+    e_q, abs_q, norm_q, q_hat = _distributed_error(model, along, "ik", phi, None, used, "max")
+    np.testing.assert_allclose(q_hat, S * np.asarray([0.002, 0.004, 0.001]), rtol=1e-9)
+    assert e_q < 1e-7 and norm_q == pytest.approx(0.004 * S)
