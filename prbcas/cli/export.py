@@ -24,6 +24,7 @@ from ..io.export import (
     export_model,
     read_model,
     robot_model_texts,
+    stale_export_files,
 )
 from ..io.files import check_output_dir, commit_files
 from ..io.mjcf import DEFAULT_RELAXATION_TIME, to_mjcf
@@ -172,7 +173,9 @@ def _write(args, model, formats: tuple, export_casadi) -> dict:
     if "casadi" in formats:  # checks the destination first; all files or none, the robot files included
         return export_casadi(model, args.out, extra_files=texts)
     check_output_dir(args.out, list(texts))
-    return commit_files(args.out, {name: text.encode() for name, text in texts.items()})
+    files = {name: text.encode() for name, text in texts.items()}
+    # the folder then holds this export alone: an earlier export's C code or other formats go (issue 31)
+    return commit_files(args.out, files, remove=lambda out: stale_export_files(out, files))
 
 
 def _report(args, written: dict, formats: tuple, c_name: str, note: str | None = None) -> int:

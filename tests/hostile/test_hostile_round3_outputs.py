@@ -40,6 +40,19 @@ def test_a_default_export_removes_the_robot_files_of_an_earlier_format_all(tmp_p
     assert " *   dof        = 10\n" in (out / "prb_model.c").read_text()
 
 
+@pytest.mark.parametrize("fmt, left, file, joint", [("mjcf", {"prb_model.xml"}, "prb_model.xml", "<joint"),
+                                                   ("urdf", {"prb_model.urdf", "prb_model.json"}, "prb_model.urdf",
+                                                    'type="revolute"')])
+def test_a_robot_only_export_removes_an_earlier_export_of_another_model(tmp_path, capsys, fmt, left, file, joint):
+    m3, m10, out = tmp_path / "m3.json", tmp_path / "m10.json", tmp_path / "out"
+    write_model(MODEL3, m3)
+    write_model(MODEL10, m10)
+    assert _cli(["export", m10, "--out", out, "--format", "all"], capsys)[0] == 0
+    assert _cli(["export", m3, "--out", out, "--format", fmt], capsys)[0] == 0
+    assert _visible(out) == left  # no 10-DoF C code or other format beside the 3-DoF file
+    assert (out / file).read_text().count(joint) == 3  # the 3-DoF model's
+
+
 def test_a_planar_export_removes_an_earlier_spatial_export(tmp_path, capsys):
     spatial, planar, out = tmp_path / "s.json", tmp_path / "p.json", tmp_path / "out"
     write_spatial_model(SpatialPRBModel([10.0, 20.0], np.full((2, 3), 5.0), np.zeros((2, 3))), spatial)

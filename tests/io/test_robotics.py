@@ -337,7 +337,8 @@ def test_cli_export_formats(tmp_path, capsys, mujoco, pin):
     assert cli.main(["export", str(src), "--out", str(out), "--format", "mjcf", "-q"]) == 0
     assert sorted(p.name for p in out.iterdir()) == ["prb_model.xml"]
     assert cli.main(["export", str(src), "--out", str(out), "--format", "urdf", "--units", "si", "-q"]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["prb_model.json", "prb_model.urdf", "prb_model.xml"]
+    # every export replaces the set exports own (issue 31): the MJCF of the first one is gone
+    assert sorted(p.name for p in out.iterdir()) == ["prb_model.json", "prb_model.urdf"]
     assert PRBModel.from_dict(json.loads((out / "prb_model.json").read_text())).to_dict() == model.to_dict()
     pm = pin.buildModelFromUrdf(str(out / "prb_model.urdf"))
     assert pm.nq == model.dof
