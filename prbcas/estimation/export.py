@@ -33,18 +33,19 @@ _FULL_OUTPUTS = ["w", "phi", "step", "cov", "observable", "prior", "w_data"]
 def _chain_fit(est, y):
     """Symbolic (q̂, last step, dq̂/dy) of the chain fit of a :class:`.prb.PRBEstimator`."""
     n = est.model.dof
+    sym = est.symbolic
     if est.at_joints:
-        q = est._ik(y)
-        return q, ca.MX(0), est._dphi_dy(q, y)
+        q = sym["ik"](y)
+        return q, ca.MX(0), sym["sensitivity"](q, y)
     from .prb import EXPORT_ITERATIONS
 
     # MX with a QR solve per step keeps the generated C small (an SX solve expands O(n³) terms).
-    q, last = ca.MX(ca.DM(est.q0)), None
+    q, last = ca.MX(ca.DM(est.chain.q0)), None
     for _ in range(EXPORT_ITERATIONS):
-        M, g = est._normal(q, y)
+        M, g = sym["normal"](q, y)
         last = -ca.solve(M, g, "qr")
         q = q + last
-    Hqq, Hqy = est._fit_hessians(q, y)
+    Hqq, Hqy = sym["hessians"](q, y)
     return q, ca.norm_inf(last), -ca.solve(Hqq, Hqy, "qr")[:n, :]
 
 
@@ -55,7 +56,7 @@ def frozen_functions(est):
     y = ca.MX.sym("y", m2)
     q, step, dphi_dy = _chain_fit(est, y)
     phi = q[:n]
-    w0, dw_dphi, _ = est._wrench(phi)
+    w0, dw_dphi, _ = est.symbolic["wrench"](phi)
     G = ca.mtimes(dw_dphi, dphi_dy)
     var = ca.DM(est.sigma**2)
     dof = m2 - 2 * n
@@ -63,7 +64,7 @@ def frozen_functions(est):
         w, C, observable, prior = w0, ca.MX(ca.DM.inf(3, 3)), ca.MX(ca.DM.zeros(3)), ca.MX(0)
     else:
         if not est.noise_given:
-            res = est._fit_residual(q, y)
+            res = est.symbolic["residual"](q, y)
             var = var * (ca.dot(res, res) / dof)
         C0 = ca.mtimes(G * ca.repmat(var.T, 3, 1), G.T)
         w, C, observable, prior = rule_expression(w0, C0, est.load_range, est.scales)

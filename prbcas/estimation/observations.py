@@ -16,6 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core.checks import real_array
+
 #: Most sensors (points plus curvatures) in one estimate or one sensor layout.
 MAX_SENSORS = 10_000
 #: Smallest and largest noise standard deviation accepted (mm for points, 1/mm for curvatures).
@@ -120,11 +122,13 @@ def check_count(value, name: str) -> None:
 
 
 def as_array(value, name: str, shape_hint: str) -> np.ndarray:
-    """A finite float array, or a ValueError naming the argument."""
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be numeric {shape_hint}, got {value!r}") from None
+    """A finite float array, or a ValueError naming the argument.
+
+    Strings, booleans, complex numbers and None are refused, not coerced (:func:`prbcas.core.checks.real_array`).
+    """
+    if value is None:
+        raise ValueError(f"{name} must be numeric {shape_hint}, got None")
+    arr = real_array(value, f"{name} must be numeric {shape_hint}")
     if not np.isfinite(arr).all():
         raise ValueError(f"{name} must be finite (no NaN or inf) {shape_hint}")
     return arr

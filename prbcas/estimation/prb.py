@@ -3,22 +3,25 @@
 Two stages, both small and smooth, so that a fixed sensor layout freezes into one CasADi Function
 (and C code) a controller can call:
 
-1. **chain fit**: the joint angles φ̂ (and the chord length of each segment, a nuisance parameter:
-   Algorithm 2 puts the joints *on* the curve, so a segment's chord is shorter than its arc l_i)
-   minimising Σ_i |(p_i − p̂(s_i; φ, c))/σ_i|², with p̂(s) the point at the fraction (s − s_i)/l_i of
-   segment i's chord, direction θ̂_i = φ_1 + … + φ_i (Eq. 5); Gauss-Newton from (φ0, l). With one
-   marker at the end of each segment this is exactly the inverse kinematics of Eq. (10);
+1. **chain fit**: the joint angles φ̂ (and the chord length of each link, a nuisance parameter:
+   Algorithm 2 puts the joints *on* the curve, so a link's chord is shorter than its arc) minimising
+   Σ_i |(p_i − p̂(s_i; φ, c))/σ_i|², with p̂(s) the marker placed on its link at the same fraction
+   of the link's arc, plus its offset from the chord at the unloaded shape (the model's own
+   representation error there, :mod:`.prb_chain`): the fit compares the member's displacement from
+   its unloaded shape with the chain's, and the unloaded member gives back φ0 and a zero wrench.
+   Gauss-Newton from the unloaded chain, in NumPy (O(m·n) per iteration, no CasADi call). With one
+   marker at the end of each link this is exactly the inverse kinematics of Eq. (10);
 2. **wrench**: the least-squares solution of the chain's equilibrium K(φ̂ − φ0) = J(φ̂)ᵀw (Eq. 7),
    ŵ = (J Jᵀ)⁻¹ J K (φ̂ − φ0), exact for n = 3 (J square) and the 2-norm fit for n > 3, as
    :meth:`PRBModel.estimate_wrench`.
 
-The data-only covariance is the delta method, C0 = G Σ Gᵀ with G = dŵ/dy by CasADi AD of the two
-stages (the chain fit differentiated through its optimality condition, exact at the fitted φ̂). It
-describes the noise of this estimator, not its bias: the chain is an approximation of the member, so
-its estimate has a model error that no noise level removes (the study measures both). What is
-reported follows the rule of :mod:`.prior`, as for the continuum estimator: (ŵ, C0) when the data
-resolve every component within the load range, otherwise the MAP combination of ŵ ~ N(w, C0) with
-the prior N(0, diag(R)²) (:func:`.prior.combine_with_prior`) and its posterior covariance. No
+The data-only covariance is the delta method, C0 = G Σ Gᵀ with G = dŵ/dy through the two stages
+(the chain fit differentiated through its optimality condition with the exact Hessian, at the fitted
+φ̂). It describes the noise of this estimator, not its bias: the chain is an approximation of the
+member, so its estimate has a model error that no noise level removes (the study measures both).
+What is reported follows the rule of :mod:`.prior`, as for the continuum estimator: (ŵ, C0) when the
+data resolve every component within the load range, otherwise the MAP combination of ŵ ~ N(w, C0)
+with the prior N(0, diag(R)²) (:func:`.prior.combine_with_prior`) and its posterior covariance. No
 component is held. The exported C function (:func:`export_estimator`) evaluates the same rule.
 
 Points with known arc lengths only: a chain has no curvature to compare with a fibre's, and no
@@ -27,11 +30,14 @@ continuous arc length along which to project a point of unknown s without the co
 
 from __future__ import annotations
 
-import casadi as ca
+import weakref
+
 import numpy as np
 
+from ..core.checks import real_array
 from ..core.status import Status
-from ..planar.chain import PRBModel, chain_functions
+from ..planar.chain import PRBModel
+from . import prb_chain
 from .observations import Observations, check_sigma
 from .prior import check_load_range, combine_with_prior, prior_of, resolved, rule_note
 from .result import RCOND, WrenchEstimate, misfit_note
@@ -40,32 +46,9 @@ from .result import RCOND, WrenchEstimate, misfit_note
 EXPORT_ITERATIONS = 8
 #: Chain fit converged when the joint-angle step is below this (rad).
 PHI_TOL = 1e-13
-
-
-def chain_points(model: PRBModel, phi, chords, s: np.ndarray):
-    """Points (2×m, SX/MX) at arc lengths ``s`` on the chain's polyline with chord lengths ``chords``.
-
-    Segment i starts at joint i with direction θ̂_i = φ_1 + … + φ_i (Eq. 5); a point at arc length s
-    in segment i (arc lengths l_i of the model) sits at the fraction (s − s_i)/l_i of its chord c_i.
-    The chords are fitted with the angles: Algorithm 2 places the joints *on* the continuum curve and
-    takes only the chord directions (Eq. 10), so the chord lengths (shorter than the arcs l_i) are
-    nuisance parameters of the fit; with one point per joint the fit is exactly that inverse kinematics.
-    """
-    n = model.dof
-    theta = ca.cumsum(phi)
-    starts = model.base_length + np.concatenate([[0.0], np.cumsum(model.lengths)[:-1]])
-    joints = [ca.DM([model.base_length, 0.0])]
-    for i in range(n - 1):
-        joints.append(joints[-1] + chords[i] * ca.vertcat(ca.cos(theta[i]), ca.sin(theta[i])))
-    cols = []
-    for si in np.asarray(s, float):
-        if si <= model.base_length:
-            cols.append(ca.DM([si, 0.0]))
-            continue
-        i = int(np.clip(np.searchsorted(starts, si, side="right") - 1, 0, n - 1))
-        frac = (si - starts[i]) / model.lengths[i]
-        cols.append(joints[i] + frac * chords[i] * ca.vertcat(ca.cos(theta[i]), ca.sin(theta[i])))
-    return ca.horzcat(*cols)
+#: The member's unloaded shape replaces the model's own picture of it (:func:`.prb_chain.reference_of_model`)
+#: where the two differ by more than this fraction of the member's length.
+REFERENCE_TOL = 1e-9
 
 
 class PRBEstimator:
@@ -78,109 +61,97 @@ class PRBEstimator:
         Arc lengths of the observed points (mm).
     sigma : float or array_like (m,), optional
         Point noise (mm) weighting the chain fit. None: unit weights, and the noise level is
-        estimated from the fit residual (possible with more markers than one per segment).
+        estimated from the fit residual (possible with more markers than one per link).
     load_range : array_like (3,), optional
         The load range R of the rule of :mod:`.prior` (N, N, N·mm); default π²/4 times the chain's
         natural wrench scales (:func:`wrench_scales_of_chain`).
+    beam : Beam, optional
+        The member: its unloaded shape places the markers off the joints (:mod:`.prb_chain`). None:
+        the model's own picture of the unloaded member (circular arcs between its joints), exact for
+        a member of constant curvature per link or a straight one;
+        :func:`prbcas.estimate_wrench_from_shape` always passes the member.
 
     Attributes
     ----------
+    chain : prb_chain.MarkerChain
+        The chain fit's kinematics (NumPy).
     function : casadi.Function
         ``prb_wrench_estimator(y) → (w, phi, step)``: observations y = [x_1..x_m, y_1..y_m] (mm) →
         wrench (3) by the rule of :mod:`.prior`, fitted joint angles (n) and the size of the last
-        Gauss-Newton step (rad), with :data:`EXPORT_ITERATIONS` iterations from φ0: what
-        :func:`export_estimator` writes as C. With one marker at the end of each segment
-        (``at_joints``) the chain fit is the closed-form inverse kinematics of Eq. (10) and ``step`` is 0.
+        Gauss-Newton step (rad), with :data:`EXPORT_ITERATIONS` iterations from the unloaded chain:
+        what :func:`export_estimator` writes as C (built on first use). With one marker at the end of
+        each link (``at_joints``) the chain fit is the closed-form inverse kinematics of Eq. (10) and
+        ``step`` is 0.
     function_full : casadi.Function
         ``prb_wrench_estimator_full(y) → (w, phi, step, cov, observable, prior, w_data)``: the same with
         the covariance (3×3), the resolved flags (1/0), whether the prior was used (1/0) and the
         data-only estimate.
     """
 
-    def __init__(self, model: PRBModel, point_s, sigma=None, load_range=None):
+    def __init__(self, model: PRBModel, point_s, sigma=None, load_range=None, beam=None):
         if not isinstance(model, PRBModel):
             raise ValueError(f"method='prb' needs a fitted PRBModel as model, got {type(model).__name__}")
         self.model = model
-        self.q0 = np.concatenate([model.phi0, model.lengths])  # start: no-load angles, chords = arcs
-        self.point_s = np.asarray(point_s, dtype=float).ravel()
+        self.point_s = real_array(point_s, "point_s must be arc lengths (mm)").ravel()
+        if not np.isfinite(self.point_s).all():
+            raise ValueError("point_s must be finite arc lengths (mm)")
         m, n = self.point_s.size, model.dof
-        starts = model.base_length + np.concatenate([[0.0], np.cumsum(model.lengths)])
-        tol = 1e-9 * model.total_length  # a point at a joint ends the segment before it
-        inside = self.point_s[self.point_s > model.base_length + tol]
-        seen = np.unique(np.clip(np.searchsorted(starts, inside - tol, side="left") - 1, 0, n - 1))
+        sig = prb_chain.joint_arcs(model)
+        tol = 1e-9 * model.total_length
+        link, _, on_base = prb_chain.marker_links(model, self.point_s)
+        seen = np.unique(link[~on_base])
         if seen.size < n:
             raise ValueError(f"the PRB chain fit needs a point sensor in every one of the {n} segments "
-                             f"(arc lengths ({', '.join(f'{v:g}' for v in starts[1:])}] mm); "
+                             f"(arc lengths ({', '.join(f'{v:g}' for v in sig[1:])}] mm); "
                              f"segments {sorted(set(range(1, n + 1)) - set((seen + 1).tolist()))} have none")
         self.noise_given = sigma is not None
-        sig = np.ones(m) if sigma is None else check_sigma(sigma, m, "sigma")
-        self.sigma = np.concatenate([sig, sig])
+        sg = np.ones(m) if sigma is None else check_sigma(sigma, m, "sigma")
+        self.sigma = np.concatenate([sg, sg])
         self.scales = wrench_scales_of_chain(model)
         self.load_range = check_load_range(load_range, self.scales)
-        q = ca.SX.sym("q", 2 * n)  # [φ (n), chord lengths (n)]
-        phi = q[:n]
-        y = ca.SX.sym("y", 2 * m)
-        pts = chain_points(model, phi, q[n:], self.point_s)
-        pred = ca.vertcat(pts[0, :].T, pts[1, :].T)
-        res = (y - pred) / ca.DM(self.sigma)
-        A = ca.jacobian(res, q)
-        self._normal = ca.Function("prb_fit_normal", [q, y], [ca.mtimes(A.T, A), ca.mtimes(A.T, res)])
-        grad = ca.gradient(0.5 * ca.dot(res, res), q)
-        # Implicit derivative of the fitted angles: dq̂/dy = −(∂²Φ/∂q²)⁻¹ ∂²Φ/∂q∂y.
-        self._fit_hessians = ca.Function("prb_fit_hessians", [q, y], [ca.jacobian(grad, q), ca.jacobian(grad, y)])
-        dq_dy = -ca.solve(ca.jacobian(grad, q), ca.jacobian(grad, y))
-        self._dphi_dy = ca.Function("prb_fit_sensitivity", [q, y], [dq_dy[:n, :]])
-        self._fit_residual = ca.Function("prb_fit_residual", [q, y], [res])
-        phi = ca.SX.sym("phi", n)
-        J = chain_functions(n)["jacobian"](phi, model.parameters)
-        torque = ca.DM(model.stiffness) * (phi - ca.DM(model.phi0))
-        w = ca.solve(ca.mtimes(J, J.T), ca.mtimes(J, torque))  # least squares of Jᵀw = K(φ − φ0)
-        self._wrench = ca.Function("prb_wrench", [phi], [w, ca.jacobian(w, phi), J])
-        # One marker at the end of each segment: the fit is exact and in closed form, the inverse
+        chords, offsets = member_reference(model, self.point_s, beam)
+        self.chain = prb_chain.MarkerChain(model, self.point_s, self.sigma, chords, offsets)
+        self.q0 = self.chain.q0
+        # One marker at the end of each link: the fit is exact and in closed form, the inverse
         # kinematics of Eq. (10) (atan2 of each chord), so nothing is iterated.
-        self.at_joints = m == n and np.allclose(self.point_s, starts[1:], rtol=0, atol=tol)
-        if self.at_joints:
-            q_ik = self._inverse_kinematics(y)
-            self._ik = ca.Function("prb_inverse_kinematics", [y], [q_ik])
-            self._dphi_dy = ca.Function("prb_fit_sensitivity", [q, y], [ca.jacobian(q_ik[:n], y)])
-        from .export import frozen_functions
+        self.at_joints = m == n and np.allclose(self.point_s, sig[1:], rtol=0, atol=tol)
+        self._frozen = self._symbolic = None
 
-        self.function, self.function_full = frozen_functions(self)
+    @property
+    def symbolic(self) -> dict:
+        """The CasADi Functions of the chain fit and the wrench (:mod:`.prb_symbolic`), built on first use."""
+        if self._symbolic is None:
+            from .prb_symbolic import symbolic_functions
 
-    def _inverse_kinematics(self, y):
-        """[φ; chords] from markers at the segment ends: θ̂_i = atan2 of chord i, φ_i = θ̂_i − θ̂_{i−1}."""
-        m = self.point_s.size
-        xs = ca.vertcat(self.model.base_length, y[:m])
-        ys = ca.vertcat(0, y[m:])
-        dx, dy = xs[1:] - xs[:-1], ys[1:] - ys[:-1]
-        theta = ca.atan2(dy, dx)
-        d = theta[1:] - theta[:-1]
-        phi = ca.vertcat(theta[0], ca.atan2(ca.sin(d), ca.cos(d)))  # relative angles, wrapped to (−π, π]
-        return ca.vertcat(phi, ca.sqrt(dx**2 + dy**2))
+            self._symbolic = symbolic_functions(self)
+        return self._symbolic
 
-    def _reduced_wrench(self, basis: np.ndarray):
-        """w(φ) = B c with c the least-squares solution of Jᵀ B c = K(φ − φ0): B spans the observable wrenches."""
-        phi = ca.SX.sym("phi", self.model.dof)
-        J = chain_functions(self.model.dof)["jacobian"](phi, self.model.parameters)
-        M = ca.mtimes(J.T, ca.DM(basis))
-        torque = ca.DM(self.model.stiffness) * (phi - ca.DM(self.model.phi0))
-        w = ca.mtimes(ca.DM(basis), ca.solve(ca.mtimes(M.T, M), ca.mtimes(M.T, torque)))
-        return ca.Function("prb_wrench_reduced", [phi], [w, ca.jacobian(w, phi)])
+    @property
+    def function(self):
+        return self._frozen_functions()[0]
+
+    @property
+    def function_full(self):
+        return self._frozen_functions()[1]
+
+    def _frozen_functions(self):
+        if self._frozen is None:
+            from .export import frozen_functions
+
+            self._frozen = frozen_functions(self)
+        return self._frozen
 
     def fit_chain(self, y, max_iter: int = 50):
-        """Fitted joint angles, iterations and convergence of the chain fit to observations y (2m,)."""
+        """Fitted [φ, chords], iterations and convergence of the chain fit to observations y (2m,)."""
         if self.at_joints:
-            return np.asarray(self._ik(y)).ravel(), 1, True
-        q = self.q0.copy()
-        for it in range(1, max_iter + 1):
-            M, g = (np.asarray(v) for v in self._normal(q, y))
-            step = -np.linalg.solve(M, g.ravel()) if np.isfinite(M).all() else np.full(q.size, np.nan)
-            if not np.isfinite(step).all():
-                return q, it, False
-            q = q + step
-            if np.max(np.abs(step[:self.model.dof])) <= PHI_TOL:
-                return q, it, True
-        return q, max_iter, False
+            return prb_chain.inverse_kinematics(self.model, y)[0], 1, True
+        return self.chain.fit(y, max_iter, PHI_TOL)
+
+    def _sensitivity(self, q, y):
+        """dφ̂/dy (n × 2m)."""
+        if self.at_joints:
+            return prb_chain.inverse_kinematics(self.model, y)[1]
+        return self.chain.sensitivity(q, y)
 
     def data_estimate(self, q, y, noise_given: bool):
         """The two-stage estimate at the fitted q: (w0, C0, informed rows, σ̂ factor or None, dof, residual).
@@ -190,20 +161,19 @@ class PRBEstimator:
         """
         n = self.model.dof
         phi = q[:n]
-        w0, dw_dphi, J = (np.asarray(v) for v in self._wrench(phi))
+        w0, dw_dphi, J = prb_chain.wrench(self.model, phi)
         D = self.scales
         sv, Vt = np.linalg.svd((J * D[:, None]).T)[1:]
         informed = Vt[sv > RCOND * sv[0]] if np.isfinite(sv).all() and sv[0] > 0 else np.zeros((0, 3))
         if informed.shape[0] < 3:  # least squares for the informed directions only, zero along the others
-            w_fn = self._reduced_wrench(D[:, None] * informed.T) if informed.shape[0] else None
-            w0, dw_dphi = ((np.asarray(v) for v in w_fn(phi)) if w_fn is not None
+            w0, dw_dphi = (prb_chain.wrench(self.model, phi, D[:, None] * informed.T)[:2] if informed.shape[0]
                            else (np.zeros(3), np.zeros((3, n))))
-        res = np.asarray(self._fit_residual(q, y)).ravel()
+        res = self.chain.residual(q, y)
         dof = res.size - 2 * n
         factor = None
         if not noise_given and dof > 0:
             factor = float(np.sqrt(res @ res / dof))  # σ̂² = RSS/(2m − 2n) in units of the weights
-        G = dw_dphi @ np.asarray(self._dphi_dy(q, y))
+        G = dw_dphi @ self._sensitivity(q, y)
         if not noise_given and factor is None:
             C0 = np.full((3, 3), np.inf)
         else:
@@ -270,16 +240,80 @@ def wrench_scales_of_chain(model: PRBModel) -> np.ndarray:
     return np.array([EI / L**2, EI / L**2, EI / L])
 
 
+#: Unloaded marker positions per member and arc lengths, dropped with the member.
+_UNLOADED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+#: PRBEstimators per model (dropped with it) and (parameters, layout, σ, load range, reference).
+_ESTIMATORS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _unloaded_points(beam, arcs: np.ndarray) -> np.ndarray:
+    """The member's unloaded centreline at ``arcs`` (len × 2, mm), cached per member."""
+    per_beam = _UNLOADED.setdefault(beam, {})
+    key = arcs.tobytes()
+    pts = per_beam.get(key)
+    if pts is None:
+        from ..planar.solve import solve_beam
+
+        sol = solve_beam(beam, np.zeros(3))
+        if not sol.success:
+            raise ValueError(f"the member's unloaded shape could not be solved ({sol.message}): the PRB estimator "
+                             "places the markers on it")
+        pts = sol.shape(np.clip(arcs, 0.0, beam.length))[:, :2]
+        if len(per_beam) >= 16:
+            per_beam.pop(next(iter(per_beam)))
+        per_beam[key] = pts
+    return pts
+
+
+def member_reference(model, point_s: np.ndarray, beam=None):
+    """Unloaded chords c⁰ and marker offsets e (:mod:`.prb_chain`): the model's own picture of the unloaded
+    member, or the member's unloaded shape where ``beam`` is given and the picture misses it by more than
+    :data:`REFERENCE_TOL`·S (so the estimate depends on the model and the layout only wherever it can)."""
+    own = prb_chain.reference_of_model(model, point_s)
+    if beam is None:
+        return own
+    sig = prb_chain.joint_arcs(model)
+    pts = _unloaded_points(beam, np.concatenate([sig, point_s]))
+    given = prb_chain.reference_of_points(model, point_s, pts[:sig.size], pts[sig.size:])
+    tol = REFERENCE_TOL * beam.length
+    if np.max(np.abs(own[0] - given[0])) <= tol and np.max(np.abs(own[1] - given[1]), initial=0.0) <= tol:
+        return own
+    return given
+
+
+def cached_estimator(model, point_s, sigma, load_range=None, beam=None) -> PRBEstimator:
+    """The :class:`PRBEstimator` of these arguments, built once and kept with the model (at most 16 per model)."""
+    if not isinstance(model, PRBModel):
+        return PRBEstimator(model, point_s, sigma, load_range=load_range, beam=beam)
+    ps = np.asarray(point_s, dtype=float).ravel()
+    scales = wrench_scales_of_chain(model)
+    R = None if load_range is None else check_load_range(load_range, scales)
+    key = (model.parameters.tobytes(), repr(model.info.get("joint_arc_lengths")), ps.tobytes(),
+           None if sigma is None else np.asarray(sigma, dtype=float).tobytes(),
+           None if R is None else R.tobytes(), None if beam is None else id(beam))
+    per_model = _ESTIMATORS.setdefault(model, {})
+    est = per_model.get(key)
+    if est is None or (beam is not None and est._beam() is not beam):
+        est = PRBEstimator(model, ps, sigma, load_range=R, beam=beam)
+        est._beam = weakref.ref(beam) if beam is not None else (lambda: None)
+        if len(per_model) >= 16:
+            per_model.pop(next(iter(per_model)))
+        per_model[key] = est
+    return est
+
+
 def estimate_prb(model, obs: Observations, beam=None, load_range=None) -> WrenchEstimate:
-    """``method="prb"`` of :func:`prbcas.estimate_wrench_from_shape`."""
+    """``method="prb"`` of :func:`prbcas.estimate_wrench_from_shape` (the estimator cached per model and layout)."""
     if model is None:
         raise ValueError("method='prb' needs a fitted PRB model: model=prbcas.fit_prb(beam, loads, dof=n)")
     if len(obs.curvatures) or obs.point_s is None or not len(obs.points):
         raise ValueError("method='prb' estimates from points with known arc lengths s only; use "
                          "method='continuum' for curvatures or points of unknown s")
+    if not isinstance(model, PRBModel):
+        raise ValueError(f"method='prb' needs a fitted PRBModel as model, got {type(model).__name__}")
     if beam is not None and abs(model.total_length - beam.length) > 1e-6 * beam.length:
         raise ValueError(f"the model's length {model.total_length:g} mm differs from the member's {beam.length:g} mm")
-    est = PRBEstimator(model, obs.point_s, obs.sigma, load_range=load_range)
+    est = cached_estimator(model, obs.point_s, obs.sigma, load_range=load_range, beam=beam)
     return est.estimate(obs.vector(), noise_given=obs.noise_given)
 
 

@@ -36,6 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core.checks import real_array
 from .result import RCOND
 
 #: Component j is resolved when its standard deviation is at most this fraction of its load range R_j.
@@ -81,11 +82,7 @@ def check_load_range(load_range, scales) -> np.ndarray:
     """(3,) positive finite magnitudes (N, N, N·mm), or the default; a ValueError otherwise."""
     if load_range is None:
         return default_load_range(scales)
-    try:
-        R = np.asarray(load_range, dtype=float).ravel()
-    except (TypeError, ValueError):
-        raise ValueError(f"load_range must be 3 positive numbers (fx, fy, m in N, N, N*mm), got {load_range!r}") \
-            from None
+    R = real_array(load_range, "load_range must be 3 positive numbers (fx, fy, m in N, N, N*mm)").ravel()
     if R.shape != (3,) or not np.isfinite(R).all() or (R <= 0).any():
         raise ValueError(f"load_range must be 3 positive finite numbers (largest |fx|, |fy| in N, |m| in N*mm), "
                          f"got {load_range!r}")

@@ -28,6 +28,7 @@ import weakref
 
 import numpy as np
 
+from ..core.checks import real_array
 from ..planar.collocation import discretise
 from ..planar.solve import solve_beam
 from .gauss_newton import MAX_ITER, Fit, fit_by_rule, fit_noise_unknown
@@ -110,10 +111,7 @@ def estimate_wrench_from_shape(beam, points=None, s=None, sigma=None, *, curvatu
 def check_guess(guess) -> np.ndarray:
     if guess is None:
         return np.zeros(3)
-    try:
-        w = np.asarray(guess, dtype=float).ravel()
-    except (TypeError, ValueError):
-        raise ValueError(f"guess must be a wrench [fx, fy, m], got {guess!r}") from None
+    w = real_array(guess, "guess must be a wrench [fx, fy, m] (N, N, N·mm)").ravel()
     if w.shape != (3,) or not np.isfinite(w).all():
         raise ValueError(f"guess must be 3 finite numbers [fx, fy, m], got {guess!r}")
     return w
