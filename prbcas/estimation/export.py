@@ -75,7 +75,7 @@ def frozen_functions(est):
 
 
 def export_estimator(model, point_s, out_dir, sigma=None, name: str = "prb_wrench_estimator",
-                     load_range=None) -> dict:
+                     load_range=None, beam=None) -> dict:
     """Write the frozen PRB estimator of a sensor layout as ``NAME.casadi`` and C code ``NAME.c``/``.h``.
 
     Parameters
@@ -90,6 +90,8 @@ def export_estimator(model, point_s, out_dir, sigma=None, name: str = "prb_wrenc
     name : str
     load_range : array_like (3,), optional
         Load range R of the rule (N, N, N·mm); default π²/4 times the chain's natural wrench scales.
+    beam : Beam, optional
+        The member, whose unloaded shape places markers off the joints (:class:`.prb.PRBEstimator`).
 
     Returns
     -------
@@ -108,7 +110,7 @@ def export_estimator(model, point_s, out_dir, sigma=None, name: str = "prb_wrenc
     """
     from .prb import PRBEstimator
 
-    est = PRBEstimator(model, point_s, sigma, load_range=load_range)
+    est = PRBEstimator(model, point_s, sigma, load_range=load_range, beam=beam)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     y = ca.MX.sym("y", 2 * est.point_s.size)

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..core.checks import check_wrench, real_array
 from ..planar.collocation import discretise
 from ..planar.solve import solve_beam
 from .observations import MAX_SENSORS, SIGMA_MAX, SIGMA_MIN
@@ -69,7 +70,7 @@ class SensorLayout:
     def arc_lengths(self, length: float) -> np.ndarray:
         """Sensor arc lengths (mm) on a member of length S."""
         if self.s is not None:
-            s = np.asarray(self.s, dtype=float).ravel()
+            s = real_array(self.s, "sensor arc lengths s must be numbers (mm)").ravel()
             if s.size == 0 or not np.isfinite(s).all() or (s < 0).any() or (s > length).any():
                 raise ValueError(f"sensor arc lengths must be in [0, {length:g}] mm, got {self.s!r}")
             return s
@@ -175,6 +176,7 @@ def observability(beam, wrench, sensors, mesh=None) -> Observability:
     Observability
         ``.covariance``, ``.std``, ``.observable``, ``.table(load_range)``.
     """
+    wrench = check_wrench(wrench, ("fx", "fy", "m"), "(N, N, N·mm)")
     sol = solve_beam(beam, wrench, mesh)
     if not sol.success:
         raise ValueError(f"the continuum model did not solve at wrench {list(wrench)}: {sol.status}")

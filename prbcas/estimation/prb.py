@@ -318,8 +318,8 @@ def estimate_prb(model, obs: Observations, beam=None, load_range=None) -> Wrench
 
 
 def export_estimator(model: PRBModel, point_s, out_dir, sigma=None, name: str = "prb_wrench_estimator",
-                     load_range=None) -> dict:
+                     load_range=None, beam=None) -> dict:
     """Write the frozen PRB estimator of a sensor layout as CasADi and C: see :func:`.export.export_estimator`."""
     from .export import export_estimator as _export
 
-    return _export(model, point_s, out_dir, sigma=sigma, name=name, load_range=load_range)
+    return _export(model, point_s, out_dir, sigma=sigma, name=name, load_range=load_range, beam=beam)
