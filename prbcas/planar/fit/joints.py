@@ -69,16 +69,24 @@ def inverse_kinematics(points) -> np.ndarray:
     points = np.asarray(points, dtype=float)
     if points.shape[-1] not in (2, 3) or points.ndim < 2:
         raise ValueError(f"points must be (..., n+1, 2) or (..., n+1, 3) arrays, got shape {points.shape}")
-    coords = np.moveaxis(points, -1, 0)  # x, y (, θ) as (..., n+1) arrays: unit-stride differences
-    x, y = coords[0], coords[1]
-    chord = np.arctan2(y[..., 1:] - y[..., :-1], x[..., 1:] - x[..., :-1])
+    x, y = points[..., 0], points[..., 1]
+    dx = np.subtract(x[..., 1:], x[..., :-1])
+    chord = np.arctan2(np.subtract(y[..., 1:], y[..., :-1]), dx, out=dx)  # in place: few large temporaries
     if points.shape[-1] == 3:
-        tangent = coords[2]
-        middle = 0.5 * (tangent[..., 1:] + tangent[..., :-1])
-        theta = chord + 2 * np.pi * np.round((middle - chord) / (2 * np.pi))
+        tangent = points[..., 2]
+        turn = np.add(tangent[..., 1:], tangent[..., :-1])
+        turn *= 0.5  # the mean of the end tangents
+        turn -= chord
+        turn /= 2 * np.pi
+        np.round(turn, out=turn)
+        turn *= 2 * np.pi
+        theta = np.add(chord, turn, out=turn)
     else:
         theta = np.unwrap(chord, axis=-1)
-    return np.diff(theta, axis=-1, prepend=0.0)
+    phi = np.empty_like(theta)
+    phi[..., :1] = theta[..., :1]
+    np.subtract(theta[..., 1:], theta[..., :-1], out=phi[..., 1:])
+    return phi
 
 
 def check_model_links(model) -> None:
