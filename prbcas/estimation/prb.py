@@ -292,14 +292,14 @@ def cached_estimator(model, point_s, sigma, load_range=None, beam=None) -> PRBEs
            None if sigma is None else np.asarray(sigma, dtype=float).tobytes(),
            None if R is None else R.tobytes(), None if beam is None else id(beam))
     per_model = _ESTIMATORS.setdefault(model, {})
-    est = per_model.get(key)
-    if est is None or (beam is not None and est._beam() is not beam):
-        est = PRBEstimator(model, ps, sigma, load_range=R, beam=beam)
-        est._beam = weakref.ref(beam) if beam is not None else (lambda: None)
+    entry = per_model.get(key)
+    if entry is None or (beam is not None and entry[1]() is not beam):  # an id reused by another member
+        entry = (PRBEstimator(model, ps, sigma, load_range=R, beam=beam),
+                 weakref.ref(beam) if beam is not None else type(None))
         if len(per_model) >= 16:
             per_model.pop(next(iter(per_model)))
-        per_model[key] = est
-    return est
+        per_model[key] = entry
+    return entry[0]
 
 
 def estimate_prb(model, obs: Observations, beam=None, load_range=None) -> WrenchEstimate:

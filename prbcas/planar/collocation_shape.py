@@ -19,6 +19,8 @@ def cos_sin(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
     The same numbers to within 2 ulp of 1 (absolute), at a fraction of the cost: NumPy vectorises
     ``tan`` but not float64 ``cos``/``sin``, whose per-element cost dominated the shapes at many points.
+    Used for the partial intervals of :meth:`ShapeEvaluation.shape` (len(s)·d angles per load); the
+    whole-interval sums, which give the tip poses every table is built from, keep ``cos``/``sin``.
     """
     t = np.tan(0.5 * a)
     t2 = t * t
@@ -117,8 +119,7 @@ class ShapeEvaluation:
         the loads-last nodal values T: two last × n arrays."""
         th_q = self._Lq @ T[self._node_index[:last]]  # last×d×n at the Gauss points
         wq = self.h * self.gauss_w
-        c, sn = cos_sin(th_q)
-        return wq @ c, wq @ sn
+        return wq @ np.cos(th_q), wq @ np.sin(th_q)
 
     def _at_points(self, Z: np.ndarray, L: np.ndarray) -> np.ndarray:
         """θ at p points per interval (L: p × (d+1)) for solutions Z (N×Kd): N × K·p, O(N·K)."""
