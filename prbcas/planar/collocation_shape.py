@@ -92,11 +92,14 @@ class ShapeEvaluation:
             np.cumsum(cy[:-1], axis=0, out=start_y[1:])
             at = T[nodes_p]  # P×(d+1)×n: each point's interval
             ang = Lp @ at  # P×d×n at the Gauss points of [s_k, s], batched matrix products
-            rows = out[a:a + self.SHAPE_CHUNK]
             c, sn = cos_sin(ang)
-            rows[:, :, 0] = (start_x[k] + (w_rows @ c)[:, 0]).T
-            rows[:, :, 1] = (start_y[k] + (w_rows @ sn)[:, 0]).T
-            rows[:, :, 2] = (L_rows @ at)[:, 0].T
+            block = np.empty((3, s.size, T.shape[1]))  # x, y, θ per point and load, written out in one copy
+            np.matmul(w_rows, c, out=block[0][:, None, :])
+            np.matmul(w_rows, sn, out=block[1][:, None, :])
+            np.matmul(L_rows, at, out=block[2][:, None, :])
+            block[0] += start_x[k]
+            block[1] += start_y[k]
+            out[a:a + self.SHAPE_CHUNK] = block.transpose(2, 1, 0)
             if tips:
                 tip[a:a + self.SHAPE_CHUNK] = np.column_stack([cx.sum(axis=0), cy.sum(axis=0), T[-1]])
         return (out, tip) if tips else out
