@@ -2,7 +2,8 @@
 
 * :func:`estimate_wrench_from_shape`: tip wrench from centreline points (s known or not) and/or
   curvatures, by weighted least squares on the continuum model (:mod:`.shape`) or by the fast
-  two-stage PRB estimator (:mod:`.prb`, exportable to C by :func:`export_estimator`);
+  two-stage PRB estimator (:mod:`.prb`, markers placed on the chain's links by :mod:`.prb_chain`,
+  exportable to C by :func:`export_estimator`);
 * :func:`estimate_wrench_from_tip`: from a measured tip pose with its covariance (:mod:`.tip`);
 * :func:`observability`: the Cramér-Rao covariance of a sensor layout, before buying the sensor
   (:mod:`.observability`).

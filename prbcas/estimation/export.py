@@ -3,7 +3,8 @@
 The function a controller calls evaluates, for observations y = [x_1..x_m, y_1..y_m] (mm):
 
 1. the chain fit: the closed-form inverse kinematics of Eq. (10) when the markers sit at the segment
-   ends, otherwise :data:`.prb.EXPORT_ITERATIONS` Gauss-Newton iterations from the no-load angles;
+   ends, otherwise :data:`.prb.EXPORT_ITERATIONS` Gauss-Newton iterations from the unloaded chain, with the
+   markers placed on the links as :mod:`.prb_chain` places them (their unloaded offsets frozen in);
 2. the data-only wrench w0 = (J Jᵀ)⁻¹ J K (φ̂ − φ0) (Eq. 7) and its delta-method covariance
    C0 = G Σ Gᵀ, G = dw0/dy through the fit's optimality condition (with σ̂² = RSS/(2m − 2n) in place
    of σ² when the estimator was built without σ);
