@@ -3,7 +3,8 @@
 The function a controller calls evaluates, for observations y = [x_1..x_m, y_1..y_m] (mm):
 
 1. the chain fit: the closed-form inverse kinematics of Eq. (10) when the markers sit at the segment
-   ends, otherwise :data:`.prb.EXPORT_ITERATIONS` Gauss-Newton iterations from the no-load angles;
+   ends, otherwise :data:`.prb.EXPORT_ITERATIONS` Gauss-Newton iterations from the unloaded chain, with the
+   markers placed on the links as :mod:`.prb_chain` places them (their unloaded offsets frozen in);
 2. the data-only wrench w0 = (J Jᵀ)⁻¹ J K (φ̂ − φ0) (Eq. 7) and its delta-method covariance
    C0 = G Σ Gᵀ, G = dw0/dy through the fit's optimality condition (with σ̂² = RSS/(2m − 2n) in place
    of σ² when the estimator was built without σ);
@@ -33,18 +34,19 @@ _FULL_OUTPUTS = ["w", "phi", "step", "cov", "observable", "prior", "w_data"]
 def _chain_fit(est, y):
     """Symbolic (q̂, last step, dq̂/dy) of the chain fit of a :class:`.prb.PRBEstimator`."""
     n = est.model.dof
+    sym = est.symbolic
     if est.at_joints:
-        q = est._ik(y)
-        return q, ca.MX(0), est._dphi_dy(q, y)
+        q = sym["ik"](y)
+        return q, ca.MX(0), sym["sensitivity"](q, y)
     from .prb import EXPORT_ITERATIONS
 
     # MX with a QR solve per step keeps the generated C small (an SX solve expands O(n³) terms).
-    q, last = ca.MX(ca.DM(est.q0)), None
+    q, last = ca.MX(ca.DM(est.chain.q0)), None
     for _ in range(EXPORT_ITERATIONS):
-        M, g = est._normal(q, y)
+        M, g = sym["normal"](q, y)
         last = -ca.solve(M, g, "qr")
         q = q + last
-    Hqq, Hqy = est._fit_hessians(q, y)
+    Hqq, Hqy = sym["hessians"](q, y)
     return q, ca.norm_inf(last), -ca.solve(Hqq, Hqy, "qr")[:n, :]
 
 
@@ -55,7 +57,7 @@ def frozen_functions(est):
     y = ca.MX.sym("y", m2)
     q, step, dphi_dy = _chain_fit(est, y)
     phi = q[:n]
-    w0, dw_dphi, _ = est._wrench(phi)
+    w0, dw_dphi, _ = est.symbolic["wrench"](phi)
     G = ca.mtimes(dw_dphi, dphi_dy)
     var = ca.DM(est.sigma**2)
     dof = m2 - 2 * n
@@ -63,7 +65,7 @@ def frozen_functions(est):
         w, C, observable, prior = w0, ca.MX(ca.DM.inf(3, 3)), ca.MX(ca.DM.zeros(3)), ca.MX(0)
     else:
         if not est.noise_given:
-            res = est._fit_residual(q, y)
+            res = est.symbolic["residual"](q, y)
             var = var * (ca.dot(res, res) / dof)
         C0 = ca.mtimes(G * ca.repmat(var.T, 3, 1), G.T)
         w, C, observable, prior = rule_expression(w0, C0, est.load_range, est.scales)
@@ -74,7 +76,7 @@ def frozen_functions(est):
 
 
 def export_estimator(model, point_s, out_dir, sigma=None, name: str = "prb_wrench_estimator",
-                     load_range=None) -> dict:
+                     load_range=None, beam=None) -> dict:
     """Write the frozen PRB estimator of a sensor layout as ``NAME.casadi`` and C code ``NAME.c``/``.h``.
 
     Parameters
@@ -89,6 +91,8 @@ def export_estimator(model, point_s, out_dir, sigma=None, name: str = "prb_wrenc
     name : str
     load_range : array_like (3,), optional
         Load range R of the rule (N, N, N·mm); default π²/4 times the chain's natural wrench scales.
+    beam : Beam, optional
+        The member, whose unloaded shape places markers off the joints (:class:`.prb.PRBEstimator`).
 
     Returns
     -------
@@ -107,7 +111,7 @@ def export_estimator(model, point_s, out_dir, sigma=None, name: str = "prb_wrenc
     """
     from .prb import PRBEstimator
 
-    est = PRBEstimator(model, point_s, sigma, load_range=load_range)
+    est = PRBEstimator(model, point_s, sigma, load_range=load_range, beam=beam)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     y = ca.MX.sym("y", 2 * est.point_s.size)

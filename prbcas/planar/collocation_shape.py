@@ -13,6 +13,27 @@ import numpy as np
 from .lagrange import lagrange_basis
 
 
+def cos_sin(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(cos a, sin a) from one tangent of the half angle: with t = tan(a/2), cos a = (1 − t²)/(1 + t²)
+    and sin a = 2t/(1 + t²), identities for every a (t stays finite in floating point).
+
+    The same numbers to within 2 ulp of 1 (absolute), at a fraction of the cost: NumPy vectorises
+    ``tan`` but not float64 ``cos``/``sin``, whose per-element cost dominated the shapes at many points.
+    Used for the partial intervals of :meth:`ShapeEvaluation.shape` (len(s)·d angles per load); the
+    whole-interval sums, which give the tip poses every table is built from, keep ``cos``/``sin``.
+    """
+    t = np.tan(0.5 * a)
+    t2 = t * t
+    inv = 1.0 + t2
+    np.reciprocal(inv, out=inv)
+    t2 -= 1.0
+    np.negative(t2, out=t2)
+    t2 *= inv  # cos a
+    t *= 2.0
+    t *= inv  # sin a
+    return t2, t
+
+
 class ShapeEvaluation:
     """Shapes and tip poses of solutions Z (N × K·d) of a :class:`~prbcas.planar.collocation.Collocation`.
 
@@ -78,10 +99,14 @@ class ShapeEvaluation:
             np.cumsum(cy[:-1], axis=0, out=start_y[1:])
             at = T[nodes_p]  # P×(d+1)×n: each point's interval
             ang = Lp @ at  # P×d×n at the Gauss points of [s_k, s], batched matrix products
-            rows = out[a:a + self.SHAPE_CHUNK]
-            rows[:, :, 0] = (start_x[k] + (w_rows @ np.cos(ang))[:, 0]).T
-            rows[:, :, 1] = (start_y[k] + (w_rows @ np.sin(ang))[:, 0]).T
-            rows[:, :, 2] = (L_rows @ at)[:, 0].T
+            c, sn = cos_sin(ang)
+            block = np.empty((3, s.size, T.shape[1]))  # x, y, θ per point and load, written out in one copy
+            np.matmul(w_rows, c, out=block[0][:, None, :])
+            np.matmul(w_rows, sn, out=block[1][:, None, :])
+            np.matmul(L_rows, at, out=block[2][:, None, :])
+            block[0] += start_x[k]
+            block[1] += start_y[k]
+            out[a:a + self.SHAPE_CHUNK] = block.transpose(2, 1, 0)
             if tips:
                 tip[a:a + self.SHAPE_CHUNK] = np.column_stack([cx.sum(axis=0), cy.sum(axis=0), T[-1]])
         return (out, tip) if tips else out
