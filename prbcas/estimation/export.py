@@ -109,6 +109,7 @@ def export_estimator(model, point_s, out_dir, sigma=None, name: str = "prb_wrenc
     ``prior`` is 1), the resolved flags (std_j <= RESOLVED_FRACTION·R_j, 1/0), whether the prior was
     used (1/0) and the data-only wrench. See :mod:`.export` for the limits of the frozen function.
     """
+    from ..io.c_solve import mark_unused_parameters
     from .prb import PRBEstimator
 
     est = PRBEstimator(model, point_s, sigma, load_range=load_range, beam=beam)
@@ -124,5 +125,7 @@ def export_estimator(model, point_s, out_dir, sigma=None, name: str = "prb_wrenc
     gen.add(full)
     gen.generate(str(out) + "/")
     paths["c"], paths["h"] = out / f"{name}.c", out / f"{name}.h"
+    # CasADi leaves some parameters unused: marked, so that gcc -Wall -Wextra compiles it without warnings
+    paths["c"].write_text(mark_unused_parameters(paths["c"].read_text()))
     return {k: str(v) for k, v in paths.items()}
 

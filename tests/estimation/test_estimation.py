@@ -346,18 +346,21 @@ def test_prb_with_one_marker_per_joint_is_algorithm_2(ctr_prb3):
 
 
 def test_prb_model_error_between_joints_is_flagged_as_misfit(ctr_prb3):
-    """12 markers on a 3-segment chain: the chords miss the arc by ~0.3 mm ≫ σ, and the status says so."""
+    """12 markers on a 3-segment chain: the markers sit on the links with their unloaded offsets, so what is
+    left is the model error of straight links where the loaded member bends (about 2 µm RMS): far below
+    σ = 0.02 mm, and ≫ σ = 1e-4 mm, where the status says so."""
     s = np.arange(1, 13) * CTR.length / 12
     pts = solve_beam(CTR, W_CTR).shape(s)[:, :2]
-    est = estimate_wrench_from_shape(CTR, pts, s, 0.02, method="prb", model=ctr_prb3)
+    est = estimate_wrench_from_shape(CTR, pts, s, 1e-4, method="prb", model=ctr_prb3)
     assert est.residual > 3 and "model misfit" in est.message
+    assert "misfit" not in estimate_wrench_from_shape(CTR, pts, s, 0.02, method="prb", model=ctr_prb3).message
     cont = estimate_wrench_from_shape(CTR, pts, s, 0.02)
     assert "misfit" not in cont.message
     # without σ: estimated from the residual (markers beyond one per segment leave 24 − 6 = 18 dof),
     # σ̂² = RSS/18 with the RSS of the same chain fit; the estimate is then the one with σ = σ̂ given
     free = estimate_wrench_from_shape(CTR, pts, s, None, method="prb", model=ctr_prb3)
     assert free.noise_estimated and np.isfinite(free.std).all()
-    sigma_hat = np.sqrt((est.residual * 0.02) ** 2 * 24 / 18)
+    sigma_hat = np.sqrt((est.residual * 1e-4) ** 2 * 24 / 18)
     assert free.sigma_hat == pytest.approx(sigma_hat, rel=1e-12)
     given = estimate_wrench_from_shape(CTR, pts, s, free.sigma_hat, method="prb", model=ctr_prb3)
     np.testing.assert_allclose(free.wrench, given.wrench, rtol=0, atol=1e-12)
@@ -398,6 +401,9 @@ def test_exported_prb_estimator_matches_and_compiles(tmp_path, ctr_prb3):
     proc = subprocess.run([cc, "-O1", "-std=c99", "-o", str(exe), str(main), paths["c"], "-lm"],
                           capture_output=True, text=True, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
+    strict = subprocess.run([cc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-c", paths["c"], "-o",
+                             str(tmp_path / "estimator.o")], capture_output=True, text=True, cwd=tmp_path)
+    assert strict.returncode == 0, strict.stderr  # no warnings (issue 31, the C export)
     out = subprocess.run([str(exe), *[repr(float(v)) for v in y]], capture_output=True, text=True, check=True)
     got = np.array([float(v) for v in out.stdout.split()])
     np.testing.assert_allclose(got, w_frozen, rtol=1e-12, atol=1e-15)
