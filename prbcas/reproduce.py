@@ -35,6 +35,7 @@ STUDIES = {
     "mujoco": "mujoco_example.py",
     "mujoco-spatial": "mujoco_spatial.py",
     "dynamics": "dynamics.py",
+    "loads": "loads_along.py",  # loads along the member: gravity, a contact-like force (issue 26)
     "conventions": "conventions.py",  # the conventions figure of docs/guide.md
     "report-checks": "report_checks.py",  # the side computations studies/REPORT.md quotes
 }

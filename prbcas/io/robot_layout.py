@@ -31,7 +31,10 @@ for quasi-static damped simulation: with damping d_i >> k_i·τ_r the dynamics a
 chain relaxes as the gradient flow d·q̇ = −∇V, independent of τ_r.
 
 With ``linear_density`` ρ (kg/m) each segment is instead a uniform rod of mass ρ·l_i (lumped onto the
-rigid segment: an approximation of the continuum's distributed mass), and ``gravity`` may be given.
+rigid segment: an approximation of the continuum's distributed mass), and ``gravity`` may be given. The
+planar MJCF writer gives a link the member's mass on the arc it stands for instead (ρ·(σ_i − σ_{i−1}),
+the same for arc links, more for chord links: :mod:`prbcas.planar.mjcf`), so that its gravity is the
+chain's distributed weight.
 """
 
 from __future__ import annotations

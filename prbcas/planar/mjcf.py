@@ -32,6 +32,14 @@ default 0.1 ms is 1% of τ_d. With ``linear_density``, or for a model with its o
 dynamics; ``damping=`` still sets one) and the time step must resolve the chain's periods (its highest
 frequency ``model.modes(model.dof)[-1]``; microseconds for a CTR tube).
 
+Mass under gravity: with ``linear_density`` ρ, link i carries the member's mass on the arc it stands for,
+ρ·(σ_i − σ_{i−1}) (σ the joints' arc positions, :func:`prbcas.planar.chain.member_loads.chain_arcs`), with
+its centre of mass at mid-link: the chain maps a load at arc s to the same fraction of the link holding s,
+so the weight of that arc, whose centroid is at mid-arc, acts at mid-link, and the settled MJCF model is
+the chain's equilibrium under ``model.equilibrium(w, distributed=ρA·g)``. For arc links (σ_i − σ_{i−1} =
+l_i) this is the uniform rod ρ·l_i; chord links (shorter than their arcs) get the arc's mass, not ρ·l_i.
+The rigid base segment's arc (0, σ_0] is part of the clamp (its weight does no work on the chain either).
+
 Geometry (capsules of ``radius``) is visual only: contype and conaffinity are 0 (a PRB chain is not a
 contact model).
 """
@@ -41,15 +49,31 @@ from __future__ import annotations
 import math
 import xml.etree.ElementTree as ET
 
-from ..io.robot_layout import REGULARISING_TIME
+import numpy as np
+
+from ..io.robot_layout import REGULARISING_TIME, per_joint
 from ..io.robot_xml import BASE_RGBA, mjcf_capsule, mjcf_head, mjcf_inertial, mjcf_tip, mjcf_world, num, vec
 from .chain import PRBModel
+from .chain.member_loads import chain_arcs
 from .robot_layout import RigidChain, rigid_chain
 
 
 def _quat_z(angle: float) -> str:
     """MuJoCo quaternion (w, x, y, z) of a rotation by ``angle`` (rad) about z."""
     return vec((math.cos(0.5 * angle), 0.0, 0.0, math.sin(0.5 * angle)))
+
+
+def arc_linear_density(model: PRBModel, linear_density):
+    """The per-link density ρ_i·(σ_i − σ_{i−1})/l_i whose uniform-rod mass ρ'_i·l_i is the member's mass on
+    link i's arc (module notes); ``linear_density`` unchanged when there is none, when the model has its own
+    inertia, or when the links are their arcs (to round-off)."""
+    if linear_density is None or getattr(model, "inertia", None) is not None \
+            or model.info.get("joint_arc_lengths") is None:
+        return linear_density
+    ratio = np.diff(chain_arcs(model)) / model.lengths
+    if np.all(np.abs(ratio - 1.0) <= 1e-12):
+        return linear_density
+    return per_joint(linear_density, model.dof, "linear_density") * ratio
 
 
 def planar_chain_mjcf(chain: RigidChain, name: str, timestep: float, integrator: str) -> ET.Element:
@@ -94,6 +118,6 @@ def planar_mjcf_root(model: PRBModel, units, *, linear_density, gravity, damping
     if damping is None:  # a model with mass (its own inertia or linear_density) has its own dynamics: undamped
         massless = linear_density is None and getattr(model, "inertia", None) is None
         damping = relaxation_time * model.stiffness if massless else 0.0
-    chain = rigid_chain(model, units, linear_density=linear_density, gravity=gravity, damping=damping,
-                        radius=radius, regularising_time=regularising_time)
+    chain = rigid_chain(model, units, linear_density=arc_linear_density(model, linear_density), gravity=gravity,
+                        damping=damping, radius=radius, regularising_time=regularising_time)
     return planar_chain_mjcf(chain, name, float(timestep), integrator)
