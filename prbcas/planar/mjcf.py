@@ -49,31 +49,15 @@ from __future__ import annotations
 import math
 import xml.etree.ElementTree as ET
 
-import numpy as np
-
-from ..io.robot_layout import REGULARISING_TIME, per_joint
+from ..io.robot_layout import REGULARISING_TIME
 from ..io.robot_xml import BASE_RGBA, mjcf_capsule, mjcf_head, mjcf_inertial, mjcf_tip, mjcf_world, num, vec
 from .chain import PRBModel
-from .chain.member_loads import chain_arcs
 from .robot_layout import RigidChain, rigid_chain
 
 
 def _quat_z(angle: float) -> str:
     """MuJoCo quaternion (w, x, y, z) of a rotation by ``angle`` (rad) about z."""
     return vec((math.cos(0.5 * angle), 0.0, 0.0, math.sin(0.5 * angle)))
-
-
-def arc_linear_density(model: PRBModel, linear_density):
-    """The per-link density ρ_i·(σ_i − σ_{i−1})/l_i whose uniform-rod mass ρ'_i·l_i is the member's mass on
-    link i's arc (module notes); ``linear_density`` unchanged when there is none, when the model has its own
-    inertia, or when the links are their arcs (to round-off)."""
-    if linear_density is None or getattr(model, "inertia", None) is not None \
-            or model.info.get("joint_arc_lengths") is None:
-        return linear_density
-    ratio = np.diff(chain_arcs(model)) / model.lengths
-    if np.all(np.abs(ratio - 1.0) <= 1e-12):
-        return linear_density
-    return per_joint(linear_density, model.dof, "linear_density") * ratio
 
 
 def planar_chain_mjcf(chain: RigidChain, name: str, timestep: float, integrator: str) -> ET.Element:
@@ -118,6 +102,6 @@ def planar_mjcf_root(model: PRBModel, units, *, linear_density, gravity, damping
     if damping is None:  # a model with mass (its own inertia or linear_density) has its own dynamics: undamped
         massless = linear_density is None and getattr(model, "inertia", None) is None
         damping = relaxation_time * model.stiffness if massless else 0.0
-    chain = rigid_chain(model, units, linear_density=arc_linear_density(model, linear_density), gravity=gravity,
+    chain = rigid_chain(model, units, linear_density=linear_density, gravity=gravity,
                         damping=damping, radius=radius, regularising_time=regularising_time)
     return planar_chain_mjcf(chain, name, float(timestep), integrator)

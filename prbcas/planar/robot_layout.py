@@ -47,6 +47,7 @@ from ..io.robot_layout import (  # noqa: F401  (the names of prbcas.io.rigid_cha
 )
 from ..io.robot_xml import num, vec  # noqa: F401  (prbcas.io.rigid_chain.num, .vec)
 from .chain import PRBModel
+from .chain.member_loads import chain_arcs
 
 
 @dataclass(frozen=True)
@@ -129,6 +130,19 @@ def _limits(joint_limits, model: PRBModel):
     return lower, upper
 
 
+def arc_linear_density(model: PRBModel, linear_density):
+    """The per-link density ρ_i·(σ_i − σ_{i−1})/l_i whose uniform-rod mass ρ'_i·l_i is the member's mass on
+    link i's arc (module notes); ``linear_density`` unchanged when there is none, when the model has its own
+    inertia, or when the links are their arcs (to round-off)."""
+    if linear_density is None or getattr(model, "inertia", None) is not None \
+            or model.info.get("joint_arc_lengths") is None:
+        return linear_density
+    ratio = np.diff(chain_arcs(model)) / model.lengths
+    if np.all(np.abs(ratio - 1.0) <= 1e-12):
+        return linear_density
+    return per_joint(linear_density, model.dof, "linear_density") * ratio
+
+
 def rigid_chain(model, units: str = "mm", *, linear_density=None, gravity=None, damping=0.0,
                 joint_limits=None, radius=None, regularising_time=REGULARISING_TIME) -> RigidChain:
     """Lay out a PRB model as a rigid chain in the requested units (see the module docstring).
@@ -167,6 +181,8 @@ def rigid_chain(model, units: str = "mm", *, linear_density=None, gravity=None, 
         raise ValueError("linear_density applies to a model without inertia; this model carries its own "
                          "(PRBModel.with_inertia): leave linear_density out")
     # a model with inertia has weight: gravity is checked as if a density were given, the masses are its own
+    # the member's mass on each link's arc (the chain's load mapping), the same in MJCF and URDF
+    linear_density = arc_linear_density(model, linear_density)
     opts = physical_options(units, scale, model.lengths, model.total_length,
                             linear_density=1.0 if own is not None else linear_density,
                             gravity=gravity, radius=radius, regularising_time=regularising_time)

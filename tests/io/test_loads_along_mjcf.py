@@ -101,3 +101,15 @@ def test_arc_links_and_massless_exports_keep_their_masses():
     model = chord_model()
     bare = mujoco.MjModel.from_xml_string(prbcas.to_mjcf(model))
     np.testing.assert_allclose(bare.body_mass[1:], 3.0 * model.stiffness * 1e-4**2 / model.lengths**2, rtol=1e-12)
+
+
+def test_urdf_chord_links_carry_the_members_mass_on_their_arcs_like_the_mjcf():
+    """URDF and MJCF are written from one rigid chain: the same link masses ρ·(σ_i − σ_{i−1})."""
+    import xml.etree.ElementTree as ET
+
+    model = chord_model()
+    root = ET.fromstring(prbcas.to_urdf(model, linear_density=RHO))
+    masses = [float(link.find("inertial/mass").get("value")) for link in root.iter("link")
+              if link.get("name", "").startswith("link_")]
+    arcs = np.diff(model.info["joint_arc_lengths"])
+    np.testing.assert_allclose(masses, RHO * arcs * 1e-6, rtol=1e-12)  # kg/m · mm → t
