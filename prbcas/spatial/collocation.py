@@ -196,6 +196,23 @@ class RodCollocation(DerivedCache):
         tip = np.einsum("g,nkgx->nx", weights, quat_to_matrix(q)[..., :, 2])
         return np.abs(tip - self.tip_states(Z)[:, 4:7]).max(axis=1)
 
+    def frame_measure(self, Z: np.ndarray, W: np.ndarray):
+        """(rotation per interval (N, K), frame gap (N,)) of solutions ``Z`` under tip wrenches ``W``
+        (:mod:`prbcas.spatial.frame_check`), with m(s) = M + (p(S) − p(s)) × F."""
+        from .frame_check import FrameCheck  # it uses lagrange_basis of this module
+
+        check = self.cached("frame_check", lambda: FrameCheck(self.rod, np.arange(self.mesh.intervals + 1) * self.h,
+                                                              self.nodes))
+        Xs = self.states(Z)
+        W = np.atleast_2d(np.asarray(W, dtype=float))
+        full = np.concatenate([np.repeat(self.x_start[None, None, :], Xs.shape[0], axis=0), Xs], axis=1)
+        columns = full[:, self._gap_cols]
+        at = check.at_points(columns)
+        tip = Xs[:, -1, 4:7]
+        m = W[:, None, None, 3:6] + np.cross(tip[:, None, None, :] - at[..., 4:7], W[:, None, None, 0:3])
+        ends = full[:, self._gap_cols[:, 0] + self.mesh.degree + 1]
+        return check.measure(columns, ends, m, quat_to_matrix(at[..., 0:4]))
+
 
 def discretise_rod(rod: Rod, mesh: Mesh | None = None) -> RodCollocation:
     """The :class:`RodCollocation` of ``rod`` on ``mesh`` (default ``Mesh()``), cached on the rod."""

@@ -8,7 +8,7 @@ order d + 1). The attributes shared with the planar kind are those of
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -34,9 +34,37 @@ class RodSolution(SolutionBase):
         As in :class:`prbcas.core.solution.SolutionBase`.
     tip_position : ndarray (3,)
     tip_rotation : ndarray (3, 3)
+    parameters : ndarray or None
+        With loads along the rod, the load's parameter vector [tip wrench, point wrenches in arc order,
+        distributed coefficients] (:class:`prbcas.core.member_loads.LoadLayout`); None for a tip wrench only.
+    point_loads : list of (s, ndarray (6,))
+        The point wrenches along the rod that were applied (empty for a tip wrench only).
+    distributed : tuple or None
+        The distributed force's components (qx, qy, qz) that were applied: numbers (N/mm) or profiles.
     """
 
+    parameters: np.ndarray | None = field(default=None, repr=False)
+
     member_attribute = "rod"
+
+    @property
+    def point_loads(self) -> list:
+        """[(s, [fx, fy, fz, mx, my, mz])] of the point wrenches along the rod (mm; N, N·mm)."""
+        if self.parameters is None:
+            return []
+        layout = self.collocation.layout
+        _, points, _ = layout.unpack(self.parameters)
+        return [(float(sj), points[j].copy()) for j, sj in enumerate(layout.arcs)]
+
+    @property
+    def distributed(self):
+        """The distributed force (qx, qy, qz): numbers (N/mm), or a profile scaled by its coefficient; None."""
+        if self.parameters is None or self.collocation.layout.shapes is None:
+            return None
+        layout = self.collocation.layout
+        coeffs = layout.unpack(self.parameters)[2]
+        return tuple(float(c) * shape if isinstance(shape, float) else (shape if c == 1.0 else (shape, float(c)))
+                     for shape, c in zip(layout.shapes, coeffs))
 
     @property
     def rod(self) -> Rod:
@@ -62,7 +90,10 @@ class RodSolution(SolutionBase):
         return quat_to_matrix(self.collocation.evaluate(self.z, s)[0, :, 0:4])
 
     def moment(self, s) -> np.ndarray:
-        """Internal moment m(s) = M + (p(S) − p(s)) × F (N·mm), base frame: (len(s), 3)."""
+        """Internal moment m(s) = M + (p(S) − p(s)) × F (N·mm), base frame: (len(s), 3); with loads along
+        the rod the collocation's moment state (m(s⁻) at a point load's arc)."""
+        if self.parameters is not None:
+            return self.collocation.evaluate(self.z, s, self.parameters[None])[0, :, 7:10]
         F, M = self.wrench[:3], self.wrench[3:]
         return M + np.cross(self.tip_position - self.shape(s), F)
 
@@ -83,6 +114,13 @@ class RodBatchSolution(BatchSolutionBase):
     """
 
     single = RodSolution
+
+    def __getitem__(self, q: int) -> RodSolution:
+        out = super().__getitem__(q)
+        along = getattr(self.loads, "along", None)
+        if along is not None and not along.is_empty and hasattr(self.collocation, "layout"):
+            out.parameters = along.parameters(self.loads.wrenches[q:q + 1])[0]
+        return out
 
     @property
     def rod(self) -> Rod:

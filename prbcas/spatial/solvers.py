@@ -38,11 +38,14 @@ from ..core.fallback import (
     continuation,
     unloaded_solution,
 )
+from ..core.mesh import Mesh
 from ..core.options import RodOptions
 from ..core.status import Status
 from .collocation import RodCollocation
+from .frame_check import advice
 from .newton import BlockNewton
 from .stability import MAX_STABILITY_LINKS, RodStability, Verdict, stability_for
+from .stability_loads import loaded_stability_for
 
 __all__ = ["RodSolvers", "solvers_for", "Outcome", "SOLVER_CHOICES", "check_solver", "check_wrench",
            "unloaded_outcome", "ROD_RAMP", "ROD_CONTINUATION", "stabilise", "perturbation", "STABLE_RAMP"]
@@ -67,7 +70,9 @@ class RodSolvers:
     def __init__(self, col: RodCollocation, options: RodOptions):
         self.col, self.options = col, options
         nw = options.newton
-        if nw.engine == "block":
+        #: Components of the load's parameter vector: 6 (tip wrench) or those of the collocation's layout.
+        self.n_load = getattr(col, "n_params", 6)
+        if nw.engine == "block" and isinstance(col, RodCollocation):  # loads along the rod: CasADi's Newton
             self.block = BlockNewton(col, nw.abstol, nw.abstol_step, nw.max_iter, nw.chord_rate)
             self.newton = None
         else:
@@ -133,21 +138,27 @@ class RodSolvers:
         """:meth:`run_newton` (with ``memo``) or :meth:`run_ipopt`."""
         return self.run_newton(z0, w, memo) if solver == "newton" else self.run_ipopt(z0, w)
 
-    def resolution(self, z) -> tuple[bool, str]:
-        """Whether the mesh resolves the solution ``z`` (the a-posteriori check), and why not."""
+    def resolution(self, z, w=None) -> tuple[bool, str]:
+        """Whether the mesh resolves the solution ``z`` under the load ``w`` (the a-posteriori check),
+        and why not: the tip-position gap between Gauss rules, then (with ``w``) the rotation per interval
+        and the frame gap of :mod:`prbcas.spatial.frame_check`."""
         col, tol = self.col, self.options.resolution_tol
         S = col.rod.length
         gap = float(col.resolution_gap(z[None])[0])
-        if gap <= tol * S:
+        if gap > tol * S:
+            return False, (f"mesh too coarse: the tip moves by {gap / S:.2g}·S between Gauss rules (tolerance "
+                           f"{tol:g}·S); refine the mesh (more intervals than {col.mesh.intervals})")
+        if w is None:
             return True, ""
-        return False, (f"mesh too coarse: the tip moves by {gap / S:.2g}·S between Gauss rules (tolerance "
-                       f"{tol:g}·S); refine the mesh (more intervals than {col.mesh.intervals})")
+        return frame_resolution(col, z, w, tol)
 
     @property
     def stability(self) -> RodStability | None:
         """The stability test of this collocation (:mod:`prbcas.spatial.stability`), built on first use;
         None if no chain of the test follows the unloaded rod."""
-        return stability_for(self.col, unloaded_outcome(self).z, self.options)
+        if isinstance(self.col, RodCollocation):
+            return stability_for(self.col, unloaded_outcome(self).z, self.options)
+        return loaded_stability_for(self.col, unloaded_outcome(self).z, self.options)
 
     def assess(self, z, w) -> Verdict:
         """The stability :class:`Verdict` of the solution ``z`` under ``w`` (stable at w = 0: A = K)."""
@@ -163,7 +174,7 @@ class RodSolvers:
     def post_check(self, out: Outcome, w) -> Outcome:
         """The a-posteriori checks of an accepted load: the mesh must resolve it (else
         MESH_TOO_COARSE), and it must be stable; an unstable one is replaced by :func:`stabilise`."""
-        resolved, message = self.resolution(out.z)
+        resolved, message = self.resolution(out.z, w)
         if not resolved:
             return Outcome(out.z * np.nan, False, Status.MESH_TOO_COARSE, message, out.iterations, out.solver)
         w = np.asarray(w, dtype=float)
@@ -174,6 +185,18 @@ class RodSolvers:
             return Outcome(out.z * np.nan, False, Status.UNSTABLE, f"stability could not be tested: {verdict.note}",
                            out.iterations, out.solver)
         return stabilise(self, out, w, verdict)
+
+
+def frame_resolution(col, z, w, tol: float) -> tuple[bool, str]:
+    """The frame part of the resolution check (:mod:`prbcas.spatial.frame_check`): the rotation per interval
+    within :attr:`Mesh.MAX_TURN_PER_DEGREE`·d and the frame gap within ``tol`` rad."""
+    turn, gap = col.frame_measure(np.asarray(z, dtype=float)[None], np.asarray(w, dtype=float)[None])
+    turn, gap = turn[0], float(gap[0])
+    d = col.mesh.degree
+    if np.all(np.isfinite(turn)) and turn.max() <= Mesh.MAX_TURN_PER_DEGREE * d and gap <= tol:
+        return True, ""
+    return False, advice(turn.size, d, turn, gap, tol, float(np.sum(turn)), Mesh.MAX_TURN_PER_DEGREE,
+                         Mesh.SUGGESTED_TURN_PER_DEGREE)
 
 
 def solvers_for(col: RodCollocation, options: RodOptions | None = None) -> RodSolvers:
@@ -190,7 +213,7 @@ def check_wrench(wrench) -> np.ndarray:
 def unloaded_outcome(sv: RodSolvers) -> Outcome:
     """The solution for w = 0 from the straight rod, solved once per (collocation, options)."""
 
-    return unloaded_solution(sv, 6, sv.col.straight_guess(), "rod")
+    return unloaded_solution(sv, sv.n_load, sv.col.straight_guess(), "rod")
 
 
 #: Steps of the stable-branch continuation of :func:`stabilise`: smaller than :data:`ROD_RAMP`'s, so
@@ -227,6 +250,12 @@ def perturbation(verdict, w, S: float) -> np.ndarray:
     return np.concatenate([np.zeros(3), size * S * dth / np.linalg.norm(dth)])
 
 
+def equivalent_wrench(layout, p) -> np.ndarray:
+    """[base reaction force n(0), sum of the point moments] of a load along the rod: the size of a load."""
+    moments = sum(np.asarray(p, dtype=float)[sl] for _, sl in layout.moment_parameters())
+    return np.concatenate([layout.total_force(p), moments])
+
+
 def stabilise(sv: RodSolvers, out: Outcome, w, verdict) -> Outcome:
     """A stable equilibrium for a load where the solver reached an unstable one (past a bifurcation).
 
@@ -239,18 +268,21 @@ def stabilise(sv: RodSolvers, out: Outcome, w, verdict) -> Outcome:
     equilibrium is found.
     """
     S, it = sv.col.rod.length, out.iterations
-    test = "energy Hessian" if not w[3:6].any() else "tangent stiffness (quasi-static test)"
+    moments = w[3:6] if sv.n_load == 6 else equivalent_wrench(sv.col.layout, w)[3:6]
+    test = "energy Hessian" if not moments.any() else "tangent stiffness (quasi-static test)"
     found = (f"{out.solver} reached an unstable equilibrium: the {test} of the {verdict.mode.size // 3}-link "
              f"chain at the rod's shape has the eigenvalue {verdict.margin:.3g}·max k")
     z_unloaded = unloaded_outcome(sv).z
-    for dw in (perturbation(verdict, w, S), -perturbation(verdict, w, S)):
-        there = continuation(_StableBranch(sv, np.zeros(6)), w + dw, z_unloaded, "newton", it, found)
+    tip = np.zeros(sv.n_load)  # the perturbation acts at the tip, sized by the whole load
+    tip[:6] = perturbation(verdict, w if sv.n_load == 6 else equivalent_wrench(sv.col.layout, w), S)
+    for dw in (tip, -tip):
+        there = continuation(_StableBranch(sv, np.zeros(sv.n_load)), w + dw, z_unloaded, "newton", it, found)
         it = there.iterations
         if not there.success:
             continue
         back = continuation(_StableBranch(sv, w + dw), -dw, there.z, "newton", it, found)
         it = back.iterations
-        if back.success and sv.resolution(back.z)[0]:
+        if back.success and sv.resolution(back.z, w)[0]:
             return Outcome(back.z, True, Status.SUCCESS_STABILISED,
                            f"stable equilibrium by continuation along a symmetry-breaking perturbation; {found}",
                            it, "continuation")

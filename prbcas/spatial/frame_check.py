@@ -1,0 +1,103 @@
+"""The frame part of the spatial rod's a-posteriori resolution check: rotation per interval and frame gap.
+
+The tip-position gap of :meth:`prbcas.spatial.collocation.RodCollocation.resolution_gap` cannot see a
+rotation about the tangent: a pretwisted straight rod (u0 = (0, 0, u3)) keeps d3 = +x, so its tip does
+not move whatever the twist, while the collocation's frame may be off by far more than the tolerance
+(u3 = 5 1/mm on 16 intervals of degree 5: 0.016 rad). This check looks at the frame, interval by interval:
+
+* the **rotation per interval** θ_k = ∫ |u| ds over interval k, with the solution's own curvature
+  u = K⁻¹ Rᵀ m + u0 (m the internal moment), is at most :attr:`prbcas.Mesh.MAX_TURN_PER_DEGREE`·d, the
+  bound the mesh's a-priori check (:meth:`prbcas.Mesh.check_member`) applies to the unloaded rotation;
+* the **frame gap**: each interval's rotation R_k⁻¹ R_{k+1} is re-integrated from the interval's start
+  frame with the same curvature u(s) (from the collocation polynomials) by the fourth-order Magnus
+  method on :data:`SUBSTEPS` substeps with exact exponentials (exact for a constant u, so a uniform
+  twist is integrated exactly), and compared with the collocation's end frame. The angles are summed
+  over the intervals: to first order a bound of the tip frame's error, in rad, compared with the
+  same ``resolution_tol`` as the tip-position gap over S.
+
+Magnus step (body rate, R′ = R û): Ω = h/2 (u₁ + u₂) + (√3/12) h² (u₁ × u₂) at the two Gauss points
+u₁, u₂ of a substep of length h, R ← R exp(Ω̂) (Iserles & Nørsett, BIT 1999, Eq. (3.5) for Y′ = Y A).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .collocation import lagrange_basis
+
+#: Magnus substeps per mesh interval.
+SUBSTEPS = 8
+
+
+def _quat_mult(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Hamilton products p ⊗ q of quaternions (..., 4), scalar first."""
+    pw, pv, qw, qv = p[..., :1], p[..., 1:], q[..., :1], q[..., 1:]
+    return np.concatenate([pw * qw - np.sum(pv * qv, axis=-1, keepdims=True),
+                           pw * qv + qw * pv + np.cross(pv, qv)], axis=-1)
+
+
+def _quat_exp(omega: np.ndarray) -> np.ndarray:
+    """The unit quaternion of the rotation vector Ω (..., 3)."""
+    angle = np.linalg.norm(omega, axis=-1, keepdims=True)
+    half = 0.5 * angle
+    sinc = np.where(angle > 1e-12, np.sin(half) / np.where(angle > 1e-12, angle, 1.0), 0.5 - angle**2 / 48.0)
+    return np.concatenate([np.cos(half), sinc * omega], axis=-1)
+
+
+class FrameCheck:
+    """The operators of the frame check of one collocation (module notes).
+
+    Parameters
+    ----------
+    rod : Rod
+    knots : ndarray (K + 1,)
+        The interval ends.
+    nodes : ndarray (d + 1,)
+        0 and the Gauss points on [0, 1] (the interval's state columns).
+    """
+
+    def __init__(self, rod, knots, nodes):
+        t0 = (np.arange(SUBSTEPS)[:, None] + (np.array([-1.0, 1.0]) / np.sqrt(3.0) + 1.0)[None, :] / 2.0)
+        self.t = (t0 / SUBSTEPS).ravel()  # 2 points per substep, in [0, 1]
+        self.basis = lagrange_basis(nodes, self.t)  # (2·SUBSTEPS, d + 1)
+        self.widths = np.diff(knots)
+        s = knots[:-1, None] + self.widths[:, None] * self.t[None, :]  # (K, 2·SUBSTEPS)
+        self.stiffness = rod.stiffness(s.ravel()).reshape(*s.shape, 3)
+        self.u0 = rod.curvature(s.ravel()).reshape(*s.shape, 3)
+        self.arcs = s
+
+    def at_points(self, columns: np.ndarray) -> np.ndarray:
+        """States at the substeps' Gauss points from the interval columns (N, K, d + 1, n) → (N, K, G, n)."""
+        return np.einsum("gr,nkrx->nkgx", self.basis, columns)
+
+    def measure(self, columns: np.ndarray, ends: np.ndarray, moments: np.ndarray, R: np.ndarray):
+        """(rotation per interval (N, K), frame gap (N,)) of solutions given by their interval columns,
+        end states (N, K, n), the internal moment (N, K, G, 3) and the frames (N, K, G, 3, 3) at the points."""
+        u = np.einsum("nkgba,nkgb->nkga", R, moments) / self.stiffness + self.u0
+        h = (self.widths / SUBSTEPS)[None, :, None]
+        u1, u2 = u[:, :, 0::2], u[:, :, 1::2]
+        turn = (0.5 * h * (np.linalg.norm(u1, axis=-1) + np.linalg.norm(u2, axis=-1))).sum(axis=2)
+        omega = 0.5 * h[..., None] * (u1 + u2) + (np.sqrt(3.0) / 12.0) * h[..., None] ** 2 * np.cross(u1, u2)
+        steps = _quat_exp(omega)
+        q = columns[:, :, 0, 0:4] / np.linalg.norm(columns[:, :, 0, 0:4], axis=-1, keepdims=True)
+        for i in range(SUBSTEPS):
+            q = _quat_mult(q, steps[:, :, i])
+        end = ends[..., 0:4] / np.linalg.norm(ends[..., 0:4], axis=-1, keepdims=True)
+        rel = _quat_mult(q * np.array([1.0, -1.0, -1.0, -1.0]), end)
+        angle = 2.0 * np.arctan2(np.linalg.norm(rel[..., 1:], axis=-1), np.abs(rel[..., 0]))
+        return turn, angle.sum(axis=1)
+
+
+def advice(intervals: int, degree: int, turn: np.ndarray, gap: float, tol: float, total_turn: float,
+           max_turn_per_degree: float, suggested_turn_per_degree: float) -> str:
+    """The message of a solution whose frame the mesh does not resolve, with the intervals to use:
+    enough that the rotation per interval is within the suggested range and that the frame gap,
+    which falls as K^(−2d) (order 2d of Gauss collocation at the nodes), is a tenth of the tolerance."""
+    need_turn = int(np.ceil(total_turn / (suggested_turn_per_degree * degree)))
+    need_gap = int(np.ceil(intervals * (max(gap, tol) / (0.1 * tol)) ** (1.0 / (2 * degree)))) if gap > tol else 0
+    need = max(need_turn, need_gap, intervals + 1)
+    worst = float(np.max(turn))
+    return (f"mesh too coarse: the frame turns by up to {worst:.3g} rad within one interval (at most "
+            f"{max_turn_per_degree * degree:g} for degree {degree}) and moves by {gap:.2g} rad between the "
+            f"collocation and a finer integration (tolerance {tol:g} rad); refine the mesh: use at least {need} "
+            f"intervals (Mesh(intervals={need}, degree={degree}) / [mesh] intervals = {need})")
