@@ -119,7 +119,7 @@ class RodBatchSolution(BatchSolutionBase):
         out = super().__getitem__(q)
         along = getattr(self.loads, "along", None)
         if along is not None and not along.is_empty and hasattr(self.collocation, "layout"):
-            out.parameters = along.parameters(self.loads.wrenches[q:q + 1])[0]
+            out.parameters = along.parameters(self.loads.wrenches)[q]
         return out
 
     @property

@@ -24,11 +24,13 @@ import numpy as np
 from ..core.checks import check_chunk_size, check_guess, check_options
 from ..core.executors import worker_lock, worker_object
 from ..core.fallback import check_solver, solve_load
+from ..core.member_loads import SPATIAL, one_load
 from ..core.mesh import Mesh
 from ..core.options import RodOptions
 from ..core.status import Status
 from ..core.sweep import ChunkResult, SweepPlan, run_sweep
 from .collocation import RodCollocation, discretise_rod
+from .collocation_loads import discretise_loaded_rod
 from .loads import SpatialLoadSet
 from .member import Rod
 from .solution import RodBatchSolution, RodSolution
@@ -46,8 +48,8 @@ def _check_rod(rod) -> Rod:
 
 
 def solve_rod(rod: Rod, wrench, mesh: Mesh | None = None, solver: str = "ipopt", guess=None,
-              options: RodOptions | None = None) -> RodSolution:
-    """Solve the spatial rod under one dead tip wrench.
+              options: RodOptions | None = None, *, point_loads=None, distributed=None) -> RodSolution:
+    """Solve the spatial rod under one dead tip wrench, and loads along it.
 
     Parameters
     ----------
@@ -63,22 +65,44 @@ def solve_rod(rod: Rod, wrench, mesh: Mesh | None = None, solver: str = "ipopt",
         Collocation unknowns to start from (e.g. ``other_solution.z`` on the same mesh).
     options : RodOptions, optional
         Tolerances and solver settings (default ``RodOptions()``).
+    point_loads : sequence of (s, fx, fy, fz, mx, my, mz), optional
+        Dead point wrenches (N, N·mm, base frame) at arcs 0 < s <= S (mm); repeated arcs add up.
+    distributed : (qx, qy, qz), optional
+        A dead distributed force (N/mm, base frame): each component a number or a profile of s (a
+        callable or an expression string, as EI and κ0), finite on [0, S]. With loads along the rod
+        the equations are those of :mod:`prbcas.spatial.collocation_loads` (a mesh knot at every load
+        arc); without them, today's tip-wrench equations, unchanged.
 
     Returns
     -------
     RodSolution
-        ``status`` a :class:`prbcas.core.status.Status`, the detail in ``message``.
+        ``status`` a :class:`prbcas.core.status.Status`, the detail in ``message``; the loads along the rod
+        in ``point_loads`` and ``distributed`` (``parameters`` their vector).
     """
     _check_rod(rod)
     w = check_wrench(wrench)
     check_solver(solver)
     options = _check_options(options)
+    if point_loads is not None or distributed is not None:
+        layout, p = one_load(rod.length, SPATIAL, w, point_loads, distributed)
+        if not layout.is_tip_only:
+            return _solve_loaded(rod, w, layout, p, mesh, solver, guess, options)
     col = discretise_rod(rod, mesh)
     sv = solvers_for(col, options)
     z_unl = unloaded_outcome(sv).z
     z0 = check_guess(guess, z_unl)
     out = solve_load(sv, w, z0, z_unl, solver)  # the ladder, then the resolution post-check
     return RodSolution(col, w, out.z, out.success, out.status, out.iterations, out.solver, out.message)
+
+
+def _solve_loaded(rod: Rod, w, layout, p, mesh, solver, guess, options) -> RodSolution:
+    """:func:`solve_rod` with loads along the rod (parameter vector ``p`` of ``layout``)."""
+    col = discretise_loaded_rod(rod, mesh, layout)
+    sv = solvers_for(col, options)
+    z_unl = unloaded_outcome(sv).z
+    z0 = check_guess(guess, z_unl)
+    out = solve_load(sv, p, z0, z_unl, solver)
+    return RodSolution(col, w, out.z, out.success, out.status, out.iterations, out.solver, out.message, p)
 
 
 def continuation_order(wrenches: np.ndarray) -> np.ndarray:
@@ -107,12 +131,23 @@ def continuation_order(wrenches: np.ndarray) -> np.ndarray:
     return order
 
 
-def secant_factor(w, w1, w2, S: float) -> float:
-    """γ of the secant predictor z1 + γ(z1 − z2) from loads w2 → w1 to w (module notes)."""
-    scale = np.array([S, S, S, 1.0, 1.0, 1.0])
+def secant_factor(w, w1, w2, S: float, scale=None) -> float:
+    """γ of the secant predictor z1 + γ(z1 − z2) from loads w2 → w1 to w (module notes); ``scale`` turns
+    the load's components into moment units (default: forces × S for a tip wrench)."""
+    scale = np.array([S, S, S, 1.0, 1.0, 1.0]) if scale is None else scale
     d1, d0 = (w - w1) * scale, (w1 - w2) * scale
     den = float(d0 @ d0)
     return min(max(float(d1 @ d0) / den, 0.0), 2.0) if den > 0 else 0.0
+
+
+def parameter_scale(layout) -> np.ndarray:
+    """Moment units of a load's parameters: forces × S, moments × 1, distributed coefficients × S²."""
+    S = layout.length
+    scale = np.ones(layout.n_params)
+    for j in range(1 + layout.arcs.size):
+        scale[6 * j:6 * j + 3] = S
+    scale[6 * (1 + layout.arcs.size):] = S * S
+    return scale
 
 
 def solve_chunk(col: RodCollocation, W: np.ndarray, solver: str, options: RodOptions, tick=None) -> ChunkResult:
@@ -128,16 +163,18 @@ def solve_chunk(col: RodCollocation, W: np.ndarray, solver: str, options: RodOpt
     m = W.shape[0]
     res = ChunkResult.empty(m, col.n_unknowns)
     memo: dict = {}  # Newton's kept factorisation, per chunk, so results do not depend on the executor
-    z1, w1, prev = z_unl, np.zeros(6), None  # prev: the (z, w) solved just before (z1, w1), if adjacent
+    width = W.shape[1]
+    scale = None if width == 6 else parameter_scale(col.layout)
+    z1, w1, prev = z_unl, np.zeros(width), None  # prev: the (z, w) solved just before (z1, w1), if adjacent
     for i in range(m):
-        gamma = secant_factor(W[i], w1, prev[1], S) if options.newton.predict and prev is not None else 0.0
+        gamma = secant_factor(W[i], w1, prev[1], S, scale) if options.newton.predict and prev is not None else 0.0
         guess = z1 + gamma * (z1 - prev[0]) if gamma > 0 else z1
         out = solve_load(sv, W[i], guess, z_unl, solver, previous=z1 if gamma > 0 else None, memo=memo)
         res.put(i, out)
         if out.success:
             prev, z1, w1 = (z1, w1), res.Z[i], W[i]
         else:
-            prev, z1, w1 = None, z_unl, np.zeros(6)
+            prev, z1, w1 = None, z_unl, np.zeros(width)
         if tick is not None:
             tick(1)
     return res
@@ -146,9 +183,10 @@ def solve_chunk(col: RodCollocation, W: np.ndarray, solver: str, options: RodOpt
 def solve_chunk_task(task: tuple) -> ChunkResult:
     """Worker entry point: ``task = (rod, mesh, W, solver, options)``; the rod's Functions are built
     once per process (:func:`prbcas.core.executors.worker_object`)."""
-    rod, mesh, W, solver, options = task
+    rod, mesh, W, solver, options, *layout = task
     with worker_lock():
-        col = discretise_rod(worker_object(rod), mesh)
+        col = discretise_loaded_rod(worker_object(rod), mesh, layout[0]) if layout else \
+            discretise_rod(worker_object(rod), mesh)
         return solve_chunk(col, np.asarray(W, dtype=float), solver, options)
 
 
@@ -156,7 +194,8 @@ def sweep_plan(col: RodCollocation, solver: str, options: RodOptions, chunk_size
     """The spatial kind's :class:`prbcas.core.sweep.SweepPlan` for ``col``."""
     return SweepPlan(member=col.rod, member_name="rod", n_unknowns=col.n_unknowns, order=continuation_order,
                      chunk_size=chunk_size, local=lambda W, tick: solve_chunk(col, W, solver, options, tick),
-                     task=solve_chunk_task, task_args=lambda W: (col.rod, col.mesh, np.asarray(W), solver, options))
+                     task=solve_chunk_task, task_args=lambda W: (col.rod, col.mesh, np.asarray(W), solver, options,
+                                                                 *([col.layout] if hasattr(col, "layout") else [])))
 
 
 def solve_rods(rod: Rod, loads, mesh: Mesh | None = None, solver: str = "newton", executor=None,
@@ -174,6 +213,8 @@ def solve_rods(rod: Rod, loads, mesh: Mesh | None = None, solver: str = "newton"
     ----------
     rod : Rod
     loads : SpatialLoadSet or array_like (N, 6)
+        Tip wrenches, and loads along the rod (``SpatialLoadSet(..., point_loads=..., distributed=...)``),
+        solved on the equations of :mod:`prbcas.spatial.collocation_loads`.
     mesh : Mesh, optional
     solver : {"newton", "ipopt"}
     executor : None, "serial", "processes", "dask" or an executor, optional
@@ -194,10 +235,15 @@ def solve_rods(rod: Rod, loads, mesh: Mesh | None = None, solver: str = "newton"
     check_solver(solver)
     options = _check_options(options)
     chunk_size = options.chunk_size if chunk_size is None else check_chunk_size(chunk_size)
-    col = discretise_rod(rod, mesh)
+    if loads.along.is_empty:
+        col, W = discretise_rod(rod, mesh), loads.wrenches
+    else:
+        layout = loads.along.layout(rod.length)
+        col, W = discretise_loaded_rod(rod, mesh, layout), loads.along.parameters(loads.wrenches)
     z_unl = unloaded_outcome(solvers_for(col, options)).z
     t0 = time.perf_counter()
-    res = run_sweep(sweep_plan(col, solver, options, chunk_size), loads.wrenches, executor, progress)
-    unloaded = RodSolution(col, np.zeros(6), z_unl, True, Status.SUCCESS, 0, "newton", "unloaded shape")
+    res = run_sweep(sweep_plan(col, solver, options, chunk_size), W, executor, progress)
+    unloaded = RodSolution(col, np.zeros(6), z_unl, True, Status.SUCCESS, 0, "newton", "unloaded shape",
+                           None if loads.along.is_empty else np.zeros(W.shape[1]))
     return RodBatchSolution(col, loads, res.Z, res.success, res.status, res.iterations, res.solver, unloaded,
                             time.perf_counter() - t0, res.messages)
