@@ -182,7 +182,8 @@ class LoadedRodCollocation(DerivedCache):
 
     # -- evaluation --------------------------------------------------------------------------------
     def evaluate(self, Z: np.ndarray, s, P=None) -> np.ndarray:
-        """States (N, len(s), 10) at arc lengths ``s`` (an interval end as stored: m(s⁻) at a load knot)."""
+        """States (N, len(s), 10) at arc lengths ``s``; at a load's arc s_j < S the moment is m(s_j⁺), without
+        that point moment (as :meth:`LoadLayout.force_operator` leaves the point force out of n(s_j))."""
         s = np.atleast_1d(np.asarray(s, dtype=float))
         S = self.rod.length
         if s.ndim != 1 or not np.isfinite(s).all() or (s < 0).any() or (s > S * (1 + 1e-12)).any():

@@ -91,7 +91,7 @@ class RodSolution(SolutionBase):
 
     def moment(self, s) -> np.ndarray:
         """Internal moment m(s) = M + (p(S) − p(s)) × F (N·mm), base frame: (len(s), 3); with loads along
-        the rod the collocation's moment state (m(s⁻) at a point load's arc)."""
+        the rod the collocation's moment state (at a point load's arc s_j < S without its moment: m(s_j⁺))."""
         if self.parameters is not None:
             return self.collocation.evaluate(self.z, s, self.parameters[None])[0, :, 7:10]
         F, M = self.wrench[:3], self.wrench[3:]

@@ -96,7 +96,7 @@ class LoadedRodStability:
         index, frac, force, moment = loads
         x = o[index] + (frac * chain.l[index])[:, None] * F[index + 1, :, 2]
         beyond = index[None, :] >= np.arange(n)[:, None]  # (n, L): load l acts on joint j
-        arm = x[None, :, :] - o[:, None, :]
+        arm = x[None, :, :] - o[:-1, None, :]
         total = np.einsum("jl,jla->ja", beyond, np.cross(arm, force[None]) + moment[None])
         return np.einsum("jba,jb->ja", Om, total).ravel()
 
