@@ -9,6 +9,7 @@ errors (:func:`evaluate`).
 from ..core.options import RodNewtonOptions, RodOptions
 from .chain import SpatialEquilibrium, SpatialPRBModel, spatial_chain_functions
 from .fit import fit_prb
+from .gravity import gravity_load
 from .loads import SpatialLoadSet, sphere_directions
 from .member import Rod
 from .metrics import evaluate
@@ -19,4 +20,4 @@ _register_robot_writers()
 
 __all__ = ["Rod", "SpatialLoadSet", "sphere_directions", "RodSolution", "RodBatchSolution", "solve_rod",
            "solve_rods", "SpatialPRBModel", "SpatialEquilibrium", "spatial_chain_functions", "fit_prb",
-           "evaluate", "RodOptions", "RodNewtonOptions"]
+           "evaluate", "RodOptions", "RodNewtonOptions", "gravity_load"]

@@ -37,7 +37,7 @@ def internal_force(s, S, tip, points, q0, q1):
     return n
 
 
-def shoot(rod: Rod, tip, points, q0=np.zeros(3), q1=np.zeros(3)):
+def shoot(rod: Rod, tip, points, q0=(0.0, 0.0, 0.0), q1=(0.0, 0.0, 0.0)):
     """(tip position, tip frame) of the rod by shooting on m(0)."""
     S = rod.length
     q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
