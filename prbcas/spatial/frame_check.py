@@ -21,6 +21,8 @@ u₁, u₂ of a substep of length h, R ← R exp(Ω̂) (Iserles & Nørsett, BIT 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .collocation import lagrange_basis
@@ -88,14 +90,28 @@ class FrameCheck:
         return turn, angle.sum(axis=1)
 
 
+def intervals_for_frame(total_turn: float, degree: int, target: float) -> int:
+    """Intervals of degree d whose frame error is about ``target`` rad for a rotation Θ spread evenly.
+
+    Error model: Gauss collocation of degree d is the (d, d) Padé approximant of the exponential, whose
+    error for the half-angle z of one interval is (d!)² / ((2d)! (2d + 1)!) z^(2d+1); over K intervals
+    of z = Θ/(2K) the errors add up: K·c·(Θ/2K)^(2d+1) <= target."""
+    d = degree
+    c = math.factorial(d) ** 2 / (math.factorial(2 * d) * math.factorial(2 * d + 1))
+    half = 0.5 * total_turn
+    return max(1, int(math.ceil((c * half ** (2 * d + 1) / target) ** (1.0 / (2 * d)))))
+
+
 def advice(intervals: int, degree: int, turn: np.ndarray, gap: float, tol: float, total_turn: float,
            max_turn_per_degree: float, suggested_turn_per_degree: float) -> str:
     """The message of a solution whose frame the mesh does not resolve, with the intervals to use:
-    enough that the rotation per interval is within the suggested range and that the frame gap,
-    which falls as K^(−2d) (order 2d of Gauss collocation at the nodes), is a tenth of the tolerance."""
-    need_turn = int(np.ceil(total_turn / (suggested_turn_per_degree * degree)))
-    need_gap = int(np.ceil(intervals * (max(gap, tol) / (0.1 * tol)) ** (1.0 / (2 * degree)))) if gap > tol else 0
-    need = max(need_turn, need_gap, intervals + 1)
+    enough that the rotation per interval is within the suggested range, and that the frame error
+    (by :func:`intervals_for_frame` and by the measured gap, which falls as K^(−2d) while it is small)
+    is a tenth of the tolerance."""
+    need_turn = int(np.ceil(total_turn / (suggested_turn_per_degree * degree))) if np.isfinite(total_turn) else 0
+    need_model = intervals_for_frame(total_turn, degree, 0.1 * tol) if np.isfinite(total_turn) else 0
+    need_gap = int(np.ceil(intervals * (gap / (0.1 * tol)) ** (1.0 / (2 * degree)))) if tol < gap < 0.1 else 0
+    need = max(need_turn, need_model, need_gap, intervals + 1)
     worst = float(np.max(turn))
     return (f"mesh too coarse: the frame turns by up to {worst:.3g} rad within one interval (at most "
             f"{max_turn_per_degree * degree:g} for degree {degree}) and moves by {gap:.2g} rad between the "
