@@ -12,11 +12,16 @@ and ``[solver]`` are read as in a planar config, by :mod:`prbcas.io.config_secti
     GJ = 66.75                   # N·mm²
     curvature = "1/27"           # planar κ0 (1/mm), or [u1, u2, u3] in the material frame
     name = "CTR inner tube"      # optional
+    linear_density = 0.00127     # optional: mass per length (kg/m), for [loads] gravity
     [loads]
     kind = "spherical"           # "spherical": f, directions, m, moment_axes | "grid": fx, fy, fz, mx, my, mz
     f = [0.0, 0.0075, 4]         # N: [start, stop, count] or a number (magnitudes >= 0)
     directions = 26
     m = [0.0, 0.2, 3]            # N·mm
+    # optional loads along the rod, the same for every load of the set (dead, base frame):
+    gravity = true               # the rod's weight along −z (needs member.linear_density), or a direction [gx, gy, gz]
+    distributed = [0.0, "1e-4*s", 0.0]            # (qx, qy, qz) in N/mm: numbers or expressions in s
+    point_loads = [[13.5, 0, 0.01, 0, 0, 0, 0]]   # [s, fx, fy, fz, mx, my, mz] rows, 0 < s <= S (mm; N, N·mm)
     [prb]
     dof = [3, 4, 10, 20]         # joints n (each a 3-DoF spherical joint)
     [mesh]                       # optional
@@ -35,13 +40,14 @@ from pathlib import Path
 
 from ..io import config_sections as sections
 from ..io.config_reader import ConfigError, ConfigReader, read_toml
+from .config_loads import ALONG_KEYS, read_along
 from .fit import check_lengths
 from .loads import COLUMNS, SpatialLoadSet
 from .member import Rod
 
 SECTIONS = {
-    "member": ("kind", "length", "EI", "GJ", "curvature", "name"),
-    "loads": ("kind", "f", "directions", "m", "moment_axes", *COLUMNS),
+    "member": ("kind", "length", "EI", "GJ", "curvature", "name", "linear_density"),
+    "loads": ("kind", "f", "directions", "m", "moment_axes", *COLUMNS, *ALONG_KEYS),
     "prb": ("dof", "lengths"),
     "mesh": sections.MESH_KEYS,
     "solver": sections.SOLVER_KEYS,
@@ -90,8 +96,12 @@ def _read_member(r: ConfigReader, data: dict) -> Rod:
     GJ = r.profile("member.GJ", mb["GJ"])
     curvature = _profiles(r, "member.curvature", mb.get("curvature", 0.0), (3,))
     name = sections.read_name(r, mb, "member.name")
+    density = r.number("member.linear_density", mb["linear_density"], positive=True) \
+        if "linear_density" in mb else None
     try:
-        return Rod(length, EI, GJ, curvature=curvature, name=name)
+        rod = Rod(length, EI, GJ, curvature=curvature, name=name)
+        rod.linear_density = density
+        return rod
     except ValueError as exc:
         text = str(exc)
         key = next((f"member.{k}" for k in ("GJ", "EI", "curvature") if text.startswith(k)), "member")
@@ -115,9 +125,12 @@ def _spherical_spec(r: ConfigReader, ld: dict) -> dict:
     return spec
 
 
-def _read_loads(r: ConfigReader, data: dict) -> tuple[SpatialLoadSet, dict]:
-    """``[loads]``: a spherical or grid (fx … mz) spatial load set, and its plain record."""
+def _read_loads(r: ConfigReader, data: dict, rod: Rod) -> tuple[SpatialLoadSet, dict]:
+    """``[loads]``: a spherical or grid (fx … mz) spatial load set with its loads along the rod
+    (:func:`prbcas.spatial.config_loads.read_along`), and its plain record."""
     ld = r.table(data["loads"], "loads", SECTIONS["loads"], ("kind",))
+    along = {k: ld[k] for k in ALONG_KEYS if k in ld}
+    ld = {k: v for k, v in ld.items() if k not in ALONG_KEYS}
     kind = sections.read_load_kind(r, ld, LOAD_KINDS, what="key")
     if kind == "spherical":
         spec, build = _spherical_spec(r, ld), SpatialLoadSet.spherical
@@ -127,7 +140,12 @@ def _read_loads(r: ConfigReader, data: dict) -> tuple[SpatialLoadSet, dict]:
         loads = build(**spec)
     except ValueError as exc:
         r.fail("loads", ld, str(exc))
-    return loads, sections.load_spec(kind, spec)
+    record = sections.load_spec(kind, spec)
+    if not along:
+        return loads, record
+    point_loads, distributed = read_along(r, along, rod)
+    record.update(along)
+    return SpatialLoadSet(loads.wrenches, point_loads=point_loads, distributed=distributed), record
 
 
 def parse_spatial_config(data: dict, source: str = "<config>") -> SpatialConfig:
@@ -145,7 +163,7 @@ def parse_spatial_config(data: dict, source: str = "<config>") -> SpatialConfig:
             raise ConfigError(f"{source}: [{sec}] is missing; a spatial config needs [member] (kind = \"spatial\", "
                               "length, EI, GJ) and [loads]")
     rod = _read_member(r, data)
-    loads, spec = _read_loads(r, data)
+    loads, spec = _read_loads(r, data, rod)
     _, dofs, lengths = sections.read_prb(r, data, SECTIONS["prb"], check_lengths, rod.length)
     return SpatialConfig(source=source, rod=rod, loads=loads, load_spec=spec, dof=dofs, lengths=lengths,
                          mesh=sections.read_mesh(r, data), solver=sections.read_solver(r, data))
