@@ -196,10 +196,25 @@ class RodCollocation(DerivedCache):
         tip = np.einsum("g,nkgx->nx", weights, quat_to_matrix(q)[..., :, 2])
         return np.abs(tip - self.tip_states(Z)[:, 4:7]).max(axis=1)
 
+    def frame_turn_bound(self, w) -> float:
+        """An upper bound of the rotation within any interval under the tip wrench ``w`` without solving:
+        h·(|M| + S·|F|)/min K + max_k ∫_k |u0| ds (|m(s)| <= |M| + |p(S) − p(s)|·|F|)."""
+        from .frame_check import FrameCheck
+
+        def build():
+            check = self.cached("frame_check", lambda: FrameCheck(self.rod, np.arange(self.mesh.intervals + 1) *
+                                                                  self.h, self.nodes))
+            turn0 = (np.linalg.norm(check.u0, axis=-1) * (0.5 * check.widths / check.t.size * 2)[:, None]).sum(axis=1)
+            return float(turn0.max()), float(check.stiffness.min())
+
+        turn0, k_min = self.cached("frame_turn_bound", build)
+        w = np.asarray(w, dtype=float)
+        return self.h * (np.linalg.norm(w[3:6]) + self.rod.length * np.linalg.norm(w[0:3])) / k_min + turn0
+
     def frame_measure(self, Z: np.ndarray, W: np.ndarray):
         """(rotation per interval (N, K), frame gap (N,)) of solutions ``Z`` under tip wrenches ``W``
         (:mod:`prbcas.spatial.frame_check`), with m(s) = M + (p(S) − p(s)) × F."""
-        from .frame_check import FrameCheck  # it uses lagrange_basis of this module
+        from .frame_check import FrameCheck, cross_last  # they use lagrange_basis of this module
 
         check = self.cached("frame_check", lambda: FrameCheck(self.rod, np.arange(self.mesh.intervals + 1) * self.h,
                                                               self.nodes))
@@ -209,9 +224,9 @@ class RodCollocation(DerivedCache):
         columns = full[:, self._gap_cols]
         at = check.at_points(columns)
         tip = Xs[:, -1, 4:7]
-        m = W[:, None, None, 3:6] + np.cross(tip[:, None, None, :] - at[..., 4:7], W[:, None, None, 0:3])
+        m = W[:, None, None, 3:6] + cross_last(tip[:, None, None, :] - at[..., 4:7], W[:, None, None, 0:3])
         ends = full[:, self._gap_cols[:, 0] + self.mesh.degree + 1]
-        return check.measure(columns, ends, m, quat_to_matrix(at[..., 0:4]))
+        return check.measure(columns, ends, m, at[..., 0:4])
 
 
 def discretise_rod(rod: Rod, mesh: Mesh | None = None) -> RodCollocation:

@@ -213,7 +213,7 @@ class LoadedRodCollocation(DerivedCache):
         check = self.cached("frame_check", lambda: FrameCheck(self.rod, self.knots, self.nodes))
         cols = self.interval_columns(Z, P)
         at = check.at_points(cols)
-        return check.measure(cols, self.ends(Z), at[..., 7:10], quat_to_matrix(at[..., 0:4]))
+        return check.measure(cols, self.ends(Z), at[..., 7:10], at[..., 0:4])
 
 
 def discretise_loaded_rod(rod: Rod, mesh: Mesh | None, layout: LoadLayout) -> LoadedRodCollocation:

@@ -27,15 +27,23 @@ import numpy as np
 
 from .collocation import lagrange_basis
 
-#: Magnus substeps per mesh interval.
+#: Magnus substeps per mesh interval (a power of 2: their product is formed pairwise).
 SUBSTEPS = 8
+
+
+def cross_last(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b along the last axis (np.cross without its axis handling, which dominates on small arrays)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
 def _quat_mult(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Hamilton products p ⊗ q of quaternions (..., 4), scalar first."""
-    pw, pv, qw, qv = p[..., :1], p[..., 1:], q[..., :1], q[..., 1:]
-    return np.concatenate([pw * qw - np.sum(pv * qv, axis=-1, keepdims=True),
-                           pw * qv + qw * pv + np.cross(pv, qv)], axis=-1)
+    w0, x0, y0, z0 = p[..., 0], p[..., 1], p[..., 2], p[..., 3]
+    w1, x1, y1, z1 = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    return np.stack([w0 * w1 - x0 * x1 - y0 * y1 - z0 * z1, w0 * x1 + x0 * w1 + y0 * z1 - z0 * y1,
+                     w0 * y1 - x0 * z1 + y0 * w1 + z0 * x1, w0 * z1 + x0 * y1 - y0 * x1 + z0 * w1], axis=-1)
 
 
 def _quat_exp(omega: np.ndarray) -> np.ndarray:
@@ -72,22 +80,35 @@ class FrameCheck:
         """States at the substeps' Gauss points from the interval columns (N, K, d + 1, n) → (N, K, G, n)."""
         return np.einsum("gr,nkrx->nkgx", self.basis, columns)
 
-    def measure(self, columns: np.ndarray, ends: np.ndarray, moments: np.ndarray, R: np.ndarray):
+    def measure(self, columns: np.ndarray, ends: np.ndarray, moments: np.ndarray, quats: np.ndarray):
         """(rotation per interval (N, K), frame gap (N,)) of solutions given by their interval columns,
-        end states (N, K, n), the internal moment (N, K, G, 3) and the frames (N, K, G, 3, 3) at the points."""
-        u = np.einsum("nkgba,nkgb->nkga", R, moments) / self.stiffness + self.u0
+        end states (N, K, n), the internal moment (N, K, G, 3) and the quaternions (N, K, G, 4) at the points."""
+        q = quats / np.linalg.norm(quats, axis=-1, keepdims=True)
+        w, r = q[..., :1], q[..., 1:]
+        rm = cross_last(r, moments)
+        body = moments - 2.0 * w * rm + 2.0 * cross_last(r, rm)  # Rᵀ m for the unit quaternion (w, r)
+        u = body / self.stiffness + self.u0
         h = (self.widths / SUBSTEPS)[None, :, None]
         u1, u2 = u[:, :, 0::2], u[:, :, 1::2]
         turn = (0.5 * h * (np.linalg.norm(u1, axis=-1) + np.linalg.norm(u2, axis=-1))).sum(axis=2)
-        omega = 0.5 * h[..., None] * (u1 + u2) + (np.sqrt(3.0) / 12.0) * h[..., None] ** 2 * np.cross(u1, u2)
+        omega = 0.5 * h[..., None] * (u1 + u2) + (np.sqrt(3.0) / 12.0) * h[..., None] ** 2 * cross_last(u1, u2)
         steps = _quat_exp(omega)
         q = columns[:, :, 0, 0:4] / np.linalg.norm(columns[:, :, 0, 0:4], axis=-1, keepdims=True)
-        for i in range(SUBSTEPS):
-            q = _quat_mult(q, steps[:, :, i])
+        while steps.shape[2] > 1:  # the ordered product s_0 ⊗ s_1 ⊗ … pairwise (SUBSTEPS a power of 2)
+            steps = _quat_mult(steps[:, :, 0::2], steps[:, :, 1::2])
+        q = _quat_mult(q, steps[:, :, 0])
         end = ends[..., 0:4] / np.linalg.norm(ends[..., 0:4], axis=-1, keepdims=True)
         rel = _quat_mult(q * np.array([1.0, -1.0, -1.0, -1.0]), end)
         angle = 2.0 * np.arctan2(np.linalg.norm(rel[..., 1:], axis=-1), np.abs(rel[..., 0]))
         return turn, angle.sum(axis=1)
+
+
+def predicted_frame_error(intervals: int, degree: int, turn: float) -> float:
+    """The frame error of K intervals of degree d each turning by ``turn`` rad (the error model of
+    :func:`intervals_for_frame`)."""
+    d = degree
+    c = math.factorial(d) ** 2 / (math.factorial(2 * d) * math.factorial(2 * d + 1))
+    return intervals * c * (0.5 * turn) ** (2 * d + 1)
 
 
 def intervals_for_frame(total_turn: float, degree: int, target: float) -> int:

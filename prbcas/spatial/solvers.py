@@ -42,7 +42,7 @@ from ..core.mesh import Mesh
 from ..core.options import RodOptions
 from ..core.status import Status
 from .collocation import RodCollocation
-from .frame_check import advice
+from .frame_check import advice, predicted_frame_error
 from .newton import BlockNewton
 from .stability import MAX_STABILITY_LINKS, RodStability, Verdict, stability_for
 from .stability_loads import loaded_stability_for
@@ -187,12 +187,24 @@ class RodSolvers:
         return stabilise(self, out, w, verdict)
 
 
+#: The frame check is not measured where the error model, at the bound of the rotation per interval, predicts
+#: less than this fraction of the tolerance (:meth:`RodCollocation.frame_turn_bound`).
+FRAME_SHORTCUT = 1e-3
+
+
 def frame_resolution(col, z, w, tol: float) -> tuple[bool, str]:
     """The frame part of the resolution check (:mod:`prbcas.spatial.frame_check`): the rotation per interval
-    within :attr:`Mesh.MAX_TURN_PER_DEGREE`·d and the frame gap within ``tol`` rad."""
+    within :attr:`Mesh.MAX_TURN_PER_DEGREE`·d and the frame gap within ``tol`` rad. For a tip wrench whose
+    bound of the rotation per interval makes the predicted frame error negligible (:data:`FRAME_SHORTCUT`),
+    nothing is measured."""
+    d = col.mesh.degree
+    if hasattr(col, "frame_turn_bound"):  # a tip wrench: skip the measurement where a bound settles it
+        bound = col.frame_turn_bound(w)
+        if bound <= Mesh.MAX_TURN_PER_DEGREE * d and \
+                predicted_frame_error(col.mesh.intervals, d, bound) <= FRAME_SHORTCUT * tol:
+            return True, ""
     turn, gap = col.frame_measure(np.asarray(z, dtype=float)[None], np.asarray(w, dtype=float)[None])
     turn, gap = turn[0], float(gap[0])
-    d = col.mesh.degree
     if np.all(np.isfinite(turn)) and turn.max() <= Mesh.MAX_TURN_PER_DEGREE * d and gap <= tol:
         return True, ""
     return False, advice(turn.size, d, turn, gap, tol, float(np.sum(turn)), Mesh.MAX_TURN_PER_DEGREE,

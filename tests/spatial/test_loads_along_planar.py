@@ -23,7 +23,7 @@ import prbcas
 from prbcas import Beam
 from prbcas.spatial import Rod, SpatialLoadSet, solve_rod, solve_rods
 
-BEAMS = {"straight": Beam(40.0, 120.0, 0.0), "curved": Beam(27.0, 88.78, 1.0 / 27.0)}
+BEAMS = {"straight": Beam(40.0, 120.0, 0.0), "curved": Beam(27.0, 40.0, 1.0 / 27.0)}
 TIP = np.array([0.02, -0.03, 0.05])  # fx, fy, m
 POINTS = [(0.35, (0.0, 0.08, -0.05)), (0.7, (-0.04, 0.0, 0.1))]  # (fraction of S, (fx, fy, m))
 Q = (0.001, -0.002)  # N/mm
@@ -72,7 +72,8 @@ def test_in_plane_loads_match_the_planar_elastica(name):
                     point_loads=[(s, w[0], w[1], 0, 0, 0, w[2]) for s, w in points], distributed=(*Q, 0.0))
     assert sol.success, sol.message
     x, y, th = planar_shooting(beam, TIP, points, Q)
-    assert np.hypot(x - S, y) > 0.1 * S  # large deflection
+    x0, y0, _ = planar_shooting(beam, np.zeros(3), [], (0.0, 0.0))
+    assert np.hypot(x - x0, y - y0) > 0.1 * S  # large deflection from the unloaded tip
     p, R = sol.tip_position, sol.tip_rotation
     assert abs(p[2]) <= 1e-13 * S and np.abs(R[2, [0, 2]]).max() <= 1e-13  # stays in the plane
     assert np.abs(p[:2] - [x, y]).max() <= 1e-9 * S

@@ -90,7 +90,8 @@ def test_point_and_distributed_loads_match_shooting(name):
     sol = solve_rod(rod, tip, solver="newton", point_loads=[(s, *w) for s, w in points], distributed=dist)
     assert sol.success, sol.message
     p_ref, R_ref = shoot(rod, tip, points, q0, q1)
-    assert np.linalg.norm(p_ref) > 0.1 * S  # large deflection: the tip is far from the straight rod's
+    p_unloaded, _ = shoot(rod, np.zeros(6), [])
+    assert np.linalg.norm(p_ref - p_unloaded) > 0.15 * S  # large deflection from the unloaded tip
     assert abs(p_ref[2]) > 0.05 * S  # out of plane
     assert np.abs(sol.tip_position - p_ref).max() <= 1e-6 * S
     assert np.abs(sol.tip_rotation - R_ref).max() <= 1e-6
