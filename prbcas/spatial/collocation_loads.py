@@ -208,6 +208,23 @@ class LoadedRodCollocation(DerivedCache):
         tip = np.einsum("g,k,nkgx->nx", 0.5 * gw, self.widths, quat_to_matrix(q)[..., :, 2])
         return np.abs(tip - self.tip_states(Z)[:, 4:7]).max(axis=1)
 
+    def frame_turn_bound(self, p) -> float:
+        """An upper bound of the rotation within any interval under the load ``p`` without solving:
+        max h_k·|m|_max/min K + ∫_k |u0|, |m| <= Σ|moments| + S·(|F| + Σ|f_j| + Σ|c_k|∫₀^S|shape_k|)."""
+        def build():
+            check = self.cached("frame_check", lambda: FrameCheck(self.rod, self.knots, self.nodes))
+            weights = (self.widths / check.t.size)[:, None]
+            turn0 = (np.linalg.norm(check.u0, axis=-1) * weights).sum(axis=1)
+            shapes = np.abs(self.layout.distributed_at(check.arcs.ravel())).reshape(*check.arcs.shape, -1)
+            return turn0, float(check.stiffness.min()), (shapes * weights[..., None]).sum(axis=(0, 1))
+
+        turn0, k_min, shape_l1 = self.cached("frame_turn_bound", build)
+        tip, points, coeffs = self.layout.unpack(np.asarray(p, dtype=float))
+        wrenches = np.vstack([tip[None], points])
+        force = np.linalg.norm(wrenches[:, :3], axis=1).sum() + (np.abs(coeffs) @ shape_l1 if coeffs is not None else 0)
+        moment = np.linalg.norm(wrenches[:, 3:], axis=1).sum() + self.rod.length * force
+        return float(np.max(self.widths * moment / k_min + turn0))
+
     def frame_measure(self, Z: np.ndarray, P: np.ndarray):
         """(rotation per interval (N, K), frame gap (N,)) (:mod:`prbcas.spatial.frame_check`), m a state."""
         check = self.cached("frame_check", lambda: FrameCheck(self.rod, self.knots, self.nodes))

@@ -44,6 +44,7 @@ from ..core.status import Status
 from .collocation import RodCollocation
 from .frame_check import advice, predicted_frame_error
 from .newton import BlockNewton
+from .newton_loads import LoadedBlockNewton
 from .stability import MAX_STABILITY_LINKS, RodStability, Verdict, stability_for
 from .stability_loads import loaded_stability_for
 
@@ -72,8 +73,9 @@ class RodSolvers:
         nw = options.newton
         #: Components of the load's parameter vector: 6 (tip wrench) or those of the collocation's layout.
         self.n_load = getattr(col, "n_params", 6)
-        if nw.engine == "block" and isinstance(col, RodCollocation):  # loads along the rod: CasADi's Newton
-            self.block = BlockNewton(col, nw.abstol, nw.abstol_step, nw.max_iter, nw.chord_rate)
+        if nw.engine == "block":  # the tip wrench's elimination, or that of the loads along the rod
+            engine = BlockNewton if isinstance(col, RodCollocation) else LoadedBlockNewton
+            self.block = engine(col, nw.abstol, nw.abstol_step, nw.max_iter, nw.chord_rate)
             self.newton = None
         else:
             self.block = None
@@ -194,15 +196,14 @@ FRAME_SHORTCUT = 1e-3
 
 def frame_resolution(col, z, w, tol: float) -> tuple[bool, str]:
     """The frame part of the resolution check (:mod:`prbcas.spatial.frame_check`): the rotation per interval
-    within :attr:`Mesh.MAX_TURN_PER_DEGREE`·d and the frame gap within ``tol`` rad. For a tip wrench whose
+    within :attr:`Mesh.MAX_TURN_PER_DEGREE`·d and the frame gap within ``tol`` rad. For a load whose
     bound of the rotation per interval makes the predicted frame error negligible (:data:`FRAME_SHORTCUT`),
     nothing is measured."""
     d = col.mesh.degree
-    if hasattr(col, "frame_turn_bound"):  # a tip wrench: skip the measurement where a bound settles it
-        bound = col.frame_turn_bound(w)
-        if bound <= Mesh.MAX_TURN_PER_DEGREE * d and \
-                predicted_frame_error(col.mesh.intervals, d, bound) <= FRAME_SHORTCUT * tol:
-            return True, ""
+    bound = col.frame_turn_bound(w)  # skip the measurement where a bound settles it
+    intervals = len(col.knots) - 1 if hasattr(col, "knots") else col.mesh.intervals
+    if bound <= Mesh.MAX_TURN_PER_DEGREE * d and predicted_frame_error(intervals, d, bound) <= FRAME_SHORTCUT * tol:
+        return True, ""
     turn, gap = col.frame_measure(np.asarray(z, dtype=float)[None], np.asarray(w, dtype=float)[None])
     turn, gap = turn[0], float(gap[0])
     if np.all(np.isfinite(turn)) and turn.max() <= Mesh.MAX_TURN_PER_DEGREE * d and gap <= tol:
