@@ -103,7 +103,8 @@ class LoadedRodCollocation(DerivedCache):
         G = ca.vertcat(*rows)
         self.z_sym, self.w_sym, self.G_sym = z, p, G
         self.residual = ca.Function("loaded_rod_residual", [z, p], [G], ["z", "p"], ["G"])
-        self._gap_basis_rule = npleg.leggauss(d + 3)
+        gx, gw = npleg.leggauss(d + 3)
+        self._gap_basis, self._gap_weights = lagrange_basis(self.nodes, (gx + 1.0) / 2.0), 0.5 * gw
         self._jumps = jumps
 
     # -- the loads' operators --------------------------------------------------------------------
@@ -201,11 +202,9 @@ class LoadedRodCollocation(DerivedCache):
 
     def resolution_gap(self, Z: np.ndarray) -> np.ndarray:
         """|tip by the collocation − tip by a (d + 3)-point Gauss rule on the same q polynomials| (mm)."""
-        gx, gw = self._gap_basis_rule
-        L = lagrange_basis(self.nodes, (gx + 1.0) / 2.0)
         cols = self.interval_columns(Z)
-        q = np.einsum("gr,nkrx->nkgx", L, cols[..., 0:4])
-        tip = np.einsum("g,k,nkgx->nx", 0.5 * gw, self.widths, quat_to_matrix(q)[..., :, 2])
+        q = np.einsum("gr,nkrx->nkgx", self._gap_basis, cols[..., 0:4])
+        tip = np.einsum("g,k,nkgx->nx", self._gap_weights, self.widths, quat_to_matrix(q)[..., :, 2])
         return np.abs(tip - self.tip_states(Z)[:, 4:7]).max(axis=1)
 
     def frame_turn_bound(self, p) -> float:

@@ -47,18 +47,29 @@ class _TipView:
         return self.col.evaluate(full, s)[:, :, :7]
 
 
-def lumped_loads(layout, p, links: int) -> tuple:
+def distributed_points(layout, links: int) -> tuple:
+    """(arcs (3n,), shape values × weights (3n, 3)) of the 3-point Gauss rule per link of the distributed
+    force's shapes (None, None without a distributed force)."""
+    if layout.shapes is None:
+        return None, None
+    S = layout.length
+    gx, gw = npleg.leggauss(3)
+    h = S / links
+    s = ((np.arange(links)[:, None] + (gx[None, :] + 1.0) / 2.0) * h).ravel()
+    return s, layout.distributed_at(s) * np.tile(gw * h / 2.0, links)[:, None]
+
+
+def lumped_loads(layout, p, links: int, rule=None) -> tuple:
     """(link index (L,), fraction (L,), forces (L, 3), moments (L, 3)) of the load ``p`` on a chain of
-    ``links`` equal links: the tip wrench, the point wrenches and the distributed force (3-point Gauss per link)."""
+    ``links`` equal links: the tip wrench, the point wrenches and the distributed force (3-point Gauss per link;
+    ``rule`` the :func:`distributed_points` of the layout, if computed)."""
     S = layout.length
     tip, points, coeffs = layout.unpack(p)
     arcs = np.concatenate([[S], layout.arcs])
     wrenches = np.vstack([tip[None], points])
-    gx, gw = npleg.leggauss(3)
     if layout.shapes is not None:
-        h = S / links
-        s = ((np.arange(links)[:, None] + (gx[None, :] + 1.0) / 2.0) * h).ravel()
-        q = layout.distributed_at(s) * coeffs[None, :] * np.tile(gw * h / 2.0, links)[:, None]
+        s, weighted = distributed_points(layout, links) if rule is None else rule
+        q = weighted * coeffs[None, :]
         arcs = np.concatenate([arcs, s])
         wrenches = np.vstack([wrenches, np.hstack([q, np.zeros_like(q)])])
     t = arcs * links / S
@@ -74,6 +85,7 @@ class LoadedRodStability:
         self.view = _TipView(col)
         self.base = RodStability(self.view, self.to_tip(z_unloaded), links)
         self.chain = self.base.chain
+        self._rule = distributed_points(col.layout, links)
 
     def to_tip(self, z) -> np.ndarray:
         """The (q, p) columns of ``z`` as a tip-only collocation's unknowns."""
@@ -113,7 +125,7 @@ class LoadedRodStability:
 
     def assess(self, z, p) -> Verdict:
         """Whether the solution ``z`` under the load parameters ``p`` is stable (module notes)."""
-        loads = lumped_loads(self.col.layout, np.asarray(p, dtype=float), self.links)
+        loads = lumped_loads(self.col.layout, np.asarray(p, dtype=float), self.links, self._rule)
         _, _, force, moment = loads
         fb, mb = self.base._force_bound, self.base._moment_bound
         if np.linalg.norm(force, axis=1).sum() * fb + np.linalg.norm(moment, axis=1).sum() * mb < self.base._k_min:
