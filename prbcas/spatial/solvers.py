@@ -1,7 +1,10 @@
 """Solving the spatial rod's collocation equations for one wrench: Newton, IPOPT, acceptance, checks.
 
 Both solvers work on the same discrete equations G(z; w) = 0 of :mod:`prbcas.spatial.collocation`
-(the Kirchhoff rod's p′ = d3, q′ = ½ q ⊗ (0, u), u = K⁻¹ Rᵀ m + u0 with m(s) = M + (p(S) − p(s)) × F):
+(the Kirchhoff rod's p′ = d3, q′ = ½ q ⊗ (0, u), u = K⁻¹ Rᵀ m + u0 with m(s) = M + (p(S) − p(s)) × F), or,
+with loads along the rod, of :mod:`prbcas.spatial.collocation_loads` (m a state; w is then the load's
+parameter vector, the block Newton that of :mod:`prbcas.spatial.newton_loads`, the stability test that of
+:mod:`prbcas.spatial.stability_loads`):
 
 * **Newton**: the fast path for sweeps, by the block elimination of :mod:`prbcas.spatial.newton`
   (a factorisation kept along a sweep) or CasADi's 'newton' rootfinder (``RodOptions.newton.engine``);
@@ -13,9 +16,11 @@ The order in which they are tried (the fallback ladder, then load continuation �
 it the spatial physics (:class:`RodSolvers`). Every solution is accepted by one test, whatever the
 solver said (:meth:`RodSolvers.accepted`): finite, and ‖G(z; w)‖∞ <= ``options.residual_tol`` (rows
 dimensionless, O(h·|u|)). An accepted solution is then checked a posteriori
-(:meth:`RodSolvers.post_check`): the mesh must resolve it (:meth:`RodSolvers.resolution`), else it
-fails as :attr:`Status.MESH_TOO_COARSE`; and it must be stable (:mod:`prbcas.spatial.stability`:
-the energy Hessian for a pure force, the quasi-static test with a moment). Past a bifurcation the
+(:meth:`RodSolvers.post_check`): the mesh must resolve it (:meth:`RodSolvers.resolution`: the tip position
+between Gauss rules, and the frame, by the rotation per interval and a re-integration of each interval's
+frame, :mod:`prbcas.spatial.frame_check`), else it fails as :attr:`Status.MESH_TOO_COARSE`; and it must
+be stable (:mod:`prbcas.spatial.stability`: the energy Hessian for a pure force, the quasi-static test
+with a moment). Past a bifurcation the
 solvers (feasibility solvers, with no preference for minima) land on the unstable branch as readily
 as on a stable one; such a load is re-solved along the stable branch (:func:`stabilise`:
 :attr:`Status.SUCCESS_STABILISED`) or fails as :attr:`Status.UNSTABLE`, so a sweep never seeds from
