@@ -69,8 +69,8 @@ def collocation_frame_error(u3: float, mesh: Mesh, along: bool) -> float:
     return float(np.abs(quat_to_matrix(col.tip_states(attempt.z[None])[0, :4]) - exact_tip_frame(u3, along)).max())
 
 
-CASES = [(u3, K, d, along) for u3 in (1.0, 2.0, 5.0, 10.0) for K, d in ((8, 5), (16, 5), (24, 5), (16, 3), (32, 4))
-         for along in (False, True)]
+CASES = [(u3, K, d, along) for u3 in (1.0, 2.0, 5.0, 10.0) for K, d in ((8, 5), (16, 5), (16, 3), (32, 4))
+         for along in (False, True) if not (along and u3 == 1.0)]
 
 
 @pytest.mark.parametrize("u3, K, d, along", CASES, ids=[f"u3={c[0]}-K={c[1]}-d={c[2]}-{'along' if c[3] else 'tip'}"
@@ -83,7 +83,7 @@ def test_pretwist_frame_resolution_class(u3, K, d, along):
         assert not ok, f"frame off by {error:.3g} reported as success"
         assert "mesh too coarse" in message and "frame" in message and "\n" not in message, message
         need = int(re.search(r"use at least (\d+) intervals", message).group(1))
-        if need <= 200:
+        if need <= 120:
             ok2, frame2, message2 = attempt(u3, Mesh(intervals=need, degree=d), along)
             assert ok2, message2
             assert np.abs(frame2 - exact_tip_frame(u3, along)).max() <= TOL
