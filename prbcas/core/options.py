@@ -241,7 +241,9 @@ class RodOptions:
     resolution_tol : float
         A converged load whose tip moves by more than resolution_tol·S between the collocation and a
         (d+3)-point Gauss rule on the same quaternion polynomials is not resolved by the mesh
-        (failed as MESH_TOO_COARSE): a guard against meaningless results, not an accuracy target.
+        (failed as MESH_TOO_COARSE): a guard against meaningless results, not an accuracy target. It
+        also bounds, in rad, the frame gap summed over the intervals: the collocation's frame against a
+        re-integration of each interval's rotation (:mod:`prbcas.spatial.frame_check`).
     chunk_size : int
         Loads per chunk of the continuation order in :func:`prbcas.spatial.solve_rods`.
 

@@ -12,8 +12,6 @@ Once ``prbcas.solve_beam`` takes ``point_loads`` and ``distributed`` the planar 
 
 from __future__ import annotations
 
-import inspect
-
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
@@ -95,12 +93,6 @@ def test_planar_load_set_embedded_along_the_rod():
         assert np.abs(batch.tip_positions[i, :2] - [x, y]).max() <= 1e-9 * S
 
 
-def _solve_beam_takes_loads() -> bool:
-    return {"point_loads", "distributed"} <= set(inspect.signature(prbcas.solve_beam).parameters)
-
-
-@pytest.mark.skipif(not _solve_beam_takes_loads(), reason="prbcas.solve_beam does not take point_loads/distributed "
-                    "on this branch yet (the planar continuum with loads along is built in parallel)")
 @pytest.mark.parametrize("name", sorted(BEAMS))
 def test_planar_and_spatial_continua_agree(name):
     beam = BEAMS[name]
