@@ -66,7 +66,8 @@ def spatial(args) -> int:
     if len(wrench) != 6:
         raise ConfigError(f"a spatial member takes --wrench FX FY FZ MX MY MZ (N, N*mm): six numbers, got "
                           f"{len(wrench)}")
-    sol = solve_rod(cfg.rod, wrench, mesh=cfg.mesh, solver=getattr(args, "solver", None) or cfg.solver)
+    sol = solve_rod(cfg.rod, wrench, mesh=cfg.mesh, solver=getattr(args, "solver", None) or cfg.solver,
+                    **cfg.along_keywords())
     out = {
         **_outcome(sol),
         "tip_position": [float(v) for v in sol.tip_position],

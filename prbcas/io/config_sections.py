@@ -67,6 +67,18 @@ class MemberConfig:
     mesh: Mesh = field(default_factory=Mesh)
     solver: str = "newton"
 
+    def along_keywords(self) -> dict:
+        """``point_loads=`` and ``distributed=`` of :func:`prbcas.solve_beam` / :func:`prbcas.spatial.solve_rod`
+        for the config's loads along the member (the same for every load of the set; empty without any)."""
+        along = self.loads.along
+        out = {}
+        if along.arcs.size:
+            out["point_loads"] = [(float(a), *map(float, v)) for a, v in zip(along.arcs, along.values[0])]
+        if along.shapes is not None:
+            out["distributed"] = tuple(float(k) * sh if isinstance(sh, float) else sh
+                                       for sh, k in zip(along.shapes, along.coefficients[0]))
+        return out
+
 
 def read_document(r: ConfigReader, data, sections, required=()) -> dict:
     """The parsed document, refused if it nests deeper than MAX_NESTING or has an unknown section."""

@@ -95,18 +95,6 @@ class Config(MemberConfig):
     beam: Beam
     links: str = "arc"
 
-    def along_keywords(self) -> dict:
-        """``point_loads=`` and ``distributed=`` of :func:`prbcas.solve_beam` for the config's loads along the
-        member (the same for every load of the set; empty without any)."""
-        along = self.loads.along
-        out = {}
-        if along.arcs.size:
-            out["point_loads"] = [(float(a), *map(float, v)) for a, v in zip(along.arcs, along.values[0])]
-        if along.shapes is not None:
-            out["distributed"] = tuple(float(k) * sh if isinstance(sh, float) else sh
-                                       for sh, k in zip(along.shapes, along.coefficients[0]))
-        return out
-
     def summary(self) -> dict:
         """Plain data describing the run (beam, loads, mesh, solver), JSON-ready."""
         return {
