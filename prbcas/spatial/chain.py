@@ -50,6 +50,7 @@ from ..core.options import ChainOptions
 from ..planar.chain.equilibrium import Candidate, candidate, check_branch, outcomes, pick_branch
 from ..planar.chain.newton import CHAIN_RAMP, STEP_ITERATIONS, follow_path, settle
 from .chain_functions import spatial_chain_functions, spatial_chain_newton
+from .chain_loads import loaded_equilibrium
 from .equilibrium import SpatialEquilibrium
 from .loads import SpatialLoadSet
 
@@ -191,8 +192,13 @@ class SpatialPRBModel:
         return np.linalg.eigvals(A).real.min(axis=1) > 0
 
     def equilibrium(self, w, guess=None, options: ChainOptions | None = None,
-                    branch: str = "history") -> SpatialEquilibrium:
+                    branch: str = "history", *, point_loads=None, distributed=None) -> SpatialEquilibrium:
         """Joint coordinates under dead tip wrench(es) w: K(φ − φ0) = J(φ)ᵀw, by the planar chain's branch rules.
+
+        Loads along the rod (``point_loads``, ``distributed``, or those a SpatialLoadSet carries) act at
+        the chain points of their arcs, and the equilibrium is K(φ − φ0) = τ(φ) with the torques of all
+        loads (:func:`prbcas.spatial.chain_loads.loaded_equilibrium`, the same branch rules); without
+        them this is the tip-load solve below, unchanged.
 
         ``branch="history"`` (default; stated in :mod:`prbcas.planar.chain.equilibrium`): no ``guess``, the
         stable branch continued from φ0 along λ·w; with ``guess``, Newton from it if it ends stable, else
@@ -210,7 +216,15 @@ class SpatialPRBModel:
         options : ChainOptions, optional
             Newton settings and the accepted relative residual (default ``ChainOptions()``).
         branch : {"history", "lowest-energy"}
+        point_loads : sequence of (s, fx, fy, fz, mx, my, mz), or mapping, optional
+            Point wrenches at arcs 0 < s <= S (one wrench: tuples; several: SpatialLoadSet's mapping form).
+        distributed : triple (qx, qy, qz), or (N, 3) array, optional
+            Distributed force (N/mm), numbers or profiles of s.
         """
+        if (point_loads is not None or distributed is not None
+                or (isinstance(w, SpatialLoadSet) and not w.along.is_empty)):
+            return loaded_equilibrium(self, w, guess, options, branch, point_loads=point_loads,
+                                      distributed=distributed)
         options = options or ChainOptions()
         if not isinstance(options, ChainOptions):
             raise ValueError(f"options must be a prbcas.ChainOptions, got {type(options).__name__}")

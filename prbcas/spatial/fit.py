@@ -35,7 +35,9 @@ import numpy as np
 
 from ..core.limits import MAX_DOF
 from ..core.mesh import Mesh
+from ..planar.chain.member_loads import chain_length
 from .chain import SpatialPRBModel
+from .chain_loads import chain_arcs, load_torques
 from .loads import SpatialLoadSet
 from .member import Rod
 from .rotations import BASE_FRAME, continued_log, exp_np, log_so3, principal_log, rotation_angle, rotation_between
@@ -157,12 +159,27 @@ def solution_for(rod, loads, solution, mesh) -> RodBatchSolution:
             raise ValueError("solution must be a RodBatchSolution from prbcas.spatial.solve_rods")
         if solution.rod is not rod:
             raise ValueError("solution was computed for another rod")
-        if loads is not None and not np.array_equal(np.asarray(SpatialLoadSet(loads)), solution.loads.wrenches):
+        mine = loads if isinstance(loads, SpatialLoadSet) or loads is None else SpatialLoadSet(loads)
+        if mine is not None and not _same_loads(mine, solution.loads):
             raise ValueError("solution was computed for other loads")
         return solution
     if loads is None:
         raise ValueError("give loads (a SpatialLoadSet) or a precomputed solution")
     return solve_rods(rod, loads, mesh=mesh)
+
+
+def _same_loads(a: SpatialLoadSet, b: SpatialLoadSet) -> bool:
+    """The same tip wrenches and the same loads along the rod (arcs, values, distributed shapes and coefficients)."""
+    if not np.array_equal(a.wrenches, b.wrenches) or a.along.is_empty != b.along.is_empty:
+        return False
+    if a.along.is_empty:
+        return True
+    A, B = a.along, b.along
+    if (A.shapes is None) != (B.shapes is None) or not np.array_equal(A.arcs, B.arcs):
+        return False
+    shapes = A.shapes is None or (all(x is y or x == y for x, y in zip(A.shapes, B.shapes))
+                                  and np.array_equal(A.coefficients, B.coefficients))
+    return shapes and np.array_equal(A.values, B.values)
 
 
 def fit_prb(rod: Rod, loads=None, dof=3, lengths=None, solution: RodBatchSolution | None = None,
@@ -173,7 +190,9 @@ def fit_prb(rod: Rod, loads=None, dof=3, lengths=None, solution: RodBatchSolutio
     ----------
     rod : Rod
     loads : SpatialLoadSet or array_like (N, 6)
-        The loading conditions; may be omitted when ``solution`` is given.
+        The loading conditions; may be omitted when ``solution`` is given. With loads along the rod
+        (point wrenches, a distributed force), Eq. (14) takes the chain torques of all loads
+        (:func:`joint_torques`) and the model records ``info["loads_along_member"]``.
     dof : int or sequence of int
         Number of joints n (each a 3-coordinate spherical joint, :mod:`prbcas.spatial.chain`). A
         sequence returns one model per entry from the same continuum solves.
@@ -215,8 +234,10 @@ def _fit_one(rod, sol, n, lengths, n_failed, undetermined) -> SpatialPRBModel:
     phi0, tip_offset, _ = continued_configuration(sol.unloaded, l, S)
     phi, _ = chain_configuration(sol, l, S)  # N × n × 3
     dphi = phi - phi0[None]
-    provisional = SpatialPRBModel(l, np.ones((n, 3)), phi0, tip_offset)
-    tau = provisional.torques(phi, sol.loads.wrenches).reshape(-1, n, 3)
+    arcs = np.concatenate([[0.0], np.cumsum(l)])
+    arcs[-1] = S  # the cumulative sum may round past S
+    provisional = SpatialPRBModel(l, np.ones((n, 3)), phi0, tip_offset, info={"joint_arc_lengths": arcs.tolist()})
+    tau = joint_torques(provisional, phi, sol.loads).reshape(-1, n, 3)
     num = (tau * dphi).sum(axis=0)
     den = (dphi**2).sum(axis=0)
     # an axis is undetermined when its deflections are round-off relative to the largest one
@@ -239,5 +260,17 @@ def _fit_one(rod, sol, n, lengths, n_failed, undetermined) -> SpatialPRBModel:
                          "those axes in the sense of their torque")
     info = {"method": "decoupled (Algorithm 2, 3D)", "n_loads": int(len(sol)), "n_failed": int(n_failed),
             "E_f": float(((k[None] * dphi - tau) ** 2).sum() / len(sol)), "undetermined": filled,
-            "fit_time": time.perf_counter() - t0}
+            "joint_arc_lengths": arcs.tolist(), "fit_time": time.perf_counter() - t0}
+    if not sol.loads.along.is_empty:
+        info["loads_along_member"] = True
     return SpatialPRBModel(l, k, phi0, tip_offset, info=info)
+
+
+def joint_torques(model: SpatialPRBModel, phi: np.ndarray, loads: SpatialLoadSet) -> np.ndarray:
+    """τ^q of Eq. (14) at φ^q (N, n, 3): J(φ^q)ᵀw^q (Eq. 7) for tip loads; with loads along the rod, the
+    torques of all loads, τ_i = Σ_j J_i(s_j)ᵀ w_j + ∫ J_i(s)ᵀ q(s) ds (:func:`prbcas.spatial.chain_loads.load_torques`,
+    at the model's joint arcs)."""
+    if loads.along.is_empty:
+        return model.torques(phi, loads.wrenches)
+    layout = loads.along.layout(chain_length(chain_arcs(model)))
+    return load_torques(model, phi, layout, loads.along.parameters(loads.wrenches))

@@ -13,6 +13,14 @@ Definitions (percent unless stated; means over the loads that converged in both 
   at the deflected configuration from the continuum IK (the force-from-shape use of the model,
   the planar default reading "ik").
 
+With loads along the rod (a SpatialLoadSet carrying point wrenches or a distributed force, docs/loads.md), the
+chain's equilibrium is that under the whole load set (:func:`prbcas.spatial.chain_loads.loaded_equilibrium`;
+e_x … e_rot_deg as above), the tip wrench is read with the loads along the rod known, Jᵀŵ = KΔφ − τ_along(φ)
+(τ_along the torques of the point wrenches and the distributed force), and, with a distributed force,
+e_q = mean |λ̂ − 1|·Q / max Q, λ̂ the least-squares scale of the distributed force's joint torques in
+KΔφ − τ_tip − τ_points (over all 3n coordinates) and Q = ‖∫₀^S q ds‖ (N) per load: how well the model reads
+the distributed force's magnitude from the deflection, as the planar :func:`prbcas.evaluate` defines it.
+
 Loads whose continuum solve or chain equilibrium failed are counted (``n_failed_continuum``,
 ``n_failed_equilibrium``) and left out of the means; unstable chain equilibria are counted in
 ``n_unstable`` and kept.
@@ -23,7 +31,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..core.mesh import Mesh
+from ..planar.chain.member_loads import chain_length
 from .chain import SpatialPRBModel
+from .chain_loads import chain_arcs, load_torques
 from .fit import chain_configuration, solution_for
 from .member import Rod
 from .solve import RodBatchSolution
@@ -45,7 +55,8 @@ def evaluate(model: SpatialPRBModel, rod: Rod, loads=None, solution: RodBatchSol
     dict
         ``e_x, e_y, e_z, e_dir, e_f, e_m`` (percent), ``e_dir_deg``, ``e_rot_deg``, ``n_loads``,
         ``n_used``, ``n_failed_continuum``, ``n_failed_equilibrium``, ``n_unstable``,
-        ``normalisers``; with ``details`` also per-load arrays under ``"per_load"``.
+        ``normalisers``; with a distributed force along the rod also ``e_q`` (percent, None when no load
+        has one) and ``normalisers["Q_max"]`` (N); with ``details`` also per-load arrays under ``"per_load"``.
     """
     if not isinstance(model, SpatialPRBModel):
         raise ValueError(f"model must be a SpatialPRBModel, got {type(model).__name__}")
@@ -57,7 +68,8 @@ def evaluate(model: SpatialPRBModel, rod: Rod, loads=None, solution: RodBatchSol
         raise ValueError("every continuum solve failed; no errors can be computed")
     S, W = rod.length, good.loads.wrenches
     phi_ik, _ = chain_configuration(good, model.lengths, S)
-    eq = model.equilibrium(W, guess=phi_ik)
+    along = None if good.loads.along.is_empty else _along(model, good.loads)
+    eq = model.equilibrium(W if along is None else good.loads, guess=phi_ik)
     ok = np.atleast_1d(eq.success)
     tips, R_t = good.tip_positions, good.tip_rotations
     p_hat, R_hat = np.atleast_2d(eq.tip_position), eq.tip_rotation.reshape(-1, 3, 3)
@@ -66,7 +78,10 @@ def evaluate(model: SpatialPRBModel, rod: Rod, loads=None, solution: RodBatchSol
     dir_err = _angle(R_t[:, :, 2], R_hat[:, :, 2])
     rel = np.swapaxes(R_t, -1, -2) @ R_hat
     rot_err = np.arccos(np.clip((np.trace(rel, axis1=-2, axis2=-1) - 1) / 2, -1, 1))
-    w_hat = np.atleast_2d(model.estimate_wrench(phi_ik))
+    dphi = phi_ik - model.phi0[None]
+    if along is not None:  # the loads along the rod are known: their torques are not the tip's
+        dphi = dphi - _along_torques(model, along, phi_ik, tip=False, points=True, distributed=True) / model.stiffness
+    w_hat = np.atleast_2d(model.estimate_wrench(phi_ik, delta_q=dphi))
     fmax = float(np.linalg.norm(W[:, :3], axis=1).max()) or 1.0
     mmax = float(np.linalg.norm(W[:, 3:], axis=1).max()) or 1.0
     dp = np.abs(tips - p_hat)[ok]
@@ -87,4 +102,44 @@ def evaluate(model: SpatialPRBModel, rod: Rod, loads=None, solution: RodBatchSol
     if details:
         out["per_load"] = {"wrench": W, "tip": tips, "prb_tip": p_hat, "equilibrium_ok": ok,
                            "wrench_estimate": w_hat, "q_ik": phi_ik, "q_eq": np.asarray(eq.phi)}
+    if along is not None and along[0].shapes is not None:
+        e_q, q_max, q_hat = _distributed_error(model, along, phi_ik)
+        out["e_q"], out["normalisers"]["Q_max"] = e_q, q_max
+        if details:
+            out["per_load"]["q_magnitude_estimate"] = q_hat
     return out
+
+
+def _along(model: SpatialPRBModel, loads) -> tuple:
+    """(layout, parameters (N, n_params)) of the loads along the rod on the model's chain (its joint arcs)."""
+    return loads.along.layout(chain_length(chain_arcs(model))), loads.along.parameters(loads.wrenches)
+
+
+def _along_torques(model: SpatialPRBModel, along, phi, *, tip: bool, points: bool, distributed: bool) -> np.ndarray:
+    """Joint torques (N, n, 3) at φ of the selected parts of the loads (tip wrench, point wrenches, distributed)."""
+    layout, P = along
+    c, n_pts = 6, layout.arcs.size
+    P = np.array(P, dtype=float)
+    P[:, :c] *= tip
+    P[:, c:c * (1 + n_pts)] *= points
+    P[:, c * (1 + n_pts):] *= distributed
+    return np.asarray(load_torques(model, phi, layout, P)).reshape(-1, model.dof, 3)
+
+
+def _distributed_error(model: SpatialPRBModel, along, phi) -> tuple:
+    """(e_q %, max_q Q (N), the estimates λ̂·Q (N,)): the distributed force's magnitude read from the deflection at
+    the continuum IK φ, the tip and point wrenches known (module notes)."""
+    layout, P = along
+    N = phi.shape[0]
+    rest = (model.stiffness[None] * (phi - model.phi0[None])
+            - _along_torques(model, along, phi, tip=True, points=True, distributed=False)).reshape(N, -1)
+    t_q = _along_torques(model, along, phi, tip=False, points=False, distributed=True).reshape(N, -1)
+    den = (t_q * t_q).sum(axis=1)
+    lam = np.where(den > 0, (t_q * rest).sum(axis=1) / np.where(den > 0, den, 1.0), 1.0)
+    cols = slice(6 * (1 + layout.arcs.size), None)
+    P_q = np.zeros_like(P)
+    P_q[:, cols] = P[:, cols]
+    total = np.linalg.norm(P_q @ layout.force_operator([0.0])[0].T, axis=1)  # ‖∫₀^S q ds‖ per load (N)
+    q_max = float(total.max())
+    e_q = 100 * float((np.abs(lam - 1.0) * total).mean()) / q_max if q_max > 0 else None
+    return e_q, q_max, lam * total
