@@ -139,7 +139,9 @@ def plot_model(model, beam=None, wrenches=None, ax=None, *, solution=None, max_l
 
     For each tip wrench w^q: the continuum centreline (Eq. 2-3, black) and the chain's links at
     ``model.equilibrium(w^q)`` (K(φ − φ0) = J(φ)ᵀw, Eq. 7; the DoF's colour, joints marked), and the
-    unloaded shapes dashed. Axes x, y in mm, equal scale, with a legend.
+    unloaded shapes dashed. With loads along the member (a LoadSet carrying point loads or a distributed
+    force), the chain is drawn at its equilibrium under all the loads of w^q. Axes x, y in mm, equal
+    scale, with a legend.
 
     Parameters
     ----------
@@ -147,7 +149,8 @@ def plot_model(model, beam=None, wrenches=None, ax=None, *, solution=None, max_l
     beam : Beam, optional
         The member; needed unless ``solution`` is given.
     wrenches : array_like (N, 3) or LoadSet, optional
-        Tip wrenches [fx, fy, m] (N, N, N·mm); solved with :func:`prbcas.solve_beams` unless
+        Tip wrenches [fx, fy, m] (N, N, N·mm), or a LoadSet (with its loads along the member); solved
+        with :func:`prbcas.solve_beams` unless
         ``solution`` (a :class:`prbcas.BatchSolution` of the member under them) is given.
     ax : matplotlib Axes, optional
         Where to draw; default a new :func:`figure`.
@@ -186,7 +189,8 @@ def plot_model(model, beam=None, wrenches=None, ax=None, *, solution=None, max_l
         order = index[np.argsort(np.where(solution.success, solution.tips[:, 2], np.inf), kind="stable")]
         order = order[: int(np.sum(solution.success))] if np.any(solution.success) else order
         index = order[np.unique(np.linspace(0, len(order) - 1, int(max_loads)).round().astype(int))]
-    eq = model.equilibrium(np.atleast_2d(solution.loads.wrenches[index]))
+    loads = solution.loads  # with loads along the member, the chain's equilibrium is under all of them
+    eq = model.equilibrium(np.atleast_2d(loads.wrenches[index]) if loads.along.is_empty else loads.subset(index))
     ok = np.asarray(solution.success)[index] & np.atleast_1d(eq.success)
     shapes = [("unloaded", solution.unloaded.shape(s), model.phi0, "--")]
     shapes += [(q, solution[int(q)].shape(s), np.atleast_2d(eq.phi)[i], "-")
