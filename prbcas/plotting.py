@@ -150,8 +150,8 @@ def plot_model(model, beam=None, wrenches=None, ax=None, *, solution=None, max_l
         The member; needed unless ``solution`` is given.
     wrenches : array_like (N, 3) or LoadSet, optional
         Tip wrenches [fx, fy, m] (N, N, N·mm), or a LoadSet (with its loads along the member); solved
-        with :func:`prbcas.solve_beams` unless
-        ``solution`` (a :class:`prbcas.BatchSolution` of the member under them) is given.
+        with :func:`prbcas.solve_beams` unless ``solution`` (a :class:`prbcas.BatchSolution` of the member
+        under them) is given.
     ax : matplotlib Axes, optional
         Where to draw; default a new :func:`figure`.
     max_loads : int, optional
