@@ -20,6 +20,8 @@ e_x … e_rot_deg as above), the tip wrench is read with the loads along the rod
 e_q = mean |λ̂ − 1|·Q / max Q, λ̂ the least-squares scale of the distributed force's joint torques in
 KΔφ − τ_tip − τ_points (over all 3n coordinates) and Q = ‖∫₀^S q ds‖ (N) per load: how well the model reads
 the distributed force's magnitude from the deflection, as the planar :func:`prbcas.evaluate` defines it.
+With loads along the rod, e_f (e_m) is None, its normaliser too, when no load has a tip force (moment): no
+tip value to compare with (as the planar "not applicable").
 
 Loads whose continuum solve or chain equilibrium failed are counted (``n_failed_continuum``,
 ``n_failed_equilibrium``) and left out of the means; unstable chain equilibria are counted in
@@ -102,6 +104,10 @@ def evaluate(model: SpatialPRBModel, rod: Rod, loads=None, solution: RodBatchSol
     if details:
         out["per_load"] = {"wrench": W, "tip": tips, "prb_tip": p_hat, "equilibrium_ok": ok,
                            "wrench_estimate": w_hat, "q_ik": phi_ik, "q_eq": np.asarray(eq.phi)}
+    if along is not None:  # a tip force (moment) that no load has is not applicable beside the loads along the rod
+        for key, norm, cols in (("e_f", "F_max", slice(0, 3)), ("e_m", "M_max", slice(3, 6))):
+            if not np.any(W[:, cols]):
+                out[key], out["normalisers"][norm] = None, None
     if along is not None and along[0].shapes is not None:
         e_q, q_max, q_hat = _distributed_error(model, along, phi_ik)
         out["e_q"], out["normalisers"]["Q_max"] = e_q, q_max

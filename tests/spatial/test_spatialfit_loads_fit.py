@@ -106,3 +106,13 @@ def test_tip_only_fits_are_unchanged_bit_for_bit():
     # a zero point load changes the fit by round-off only
     zero = fit_prb(ROD, SpatialLoadSet(W, point_loads={20.0: np.zeros(6)}), n)
     assert np.allclose(zero.stiffness, k, rtol=1e-9, atol=0)
+
+
+def test_a_weight_only_set_has_no_tip_wrench_errors_and_reads_the_weight():
+    Q = np.array([[0.0, -0.006, 0.0], [0.0, 0.0, -0.006], [0.0, -0.003, -0.003], [0.003, -0.003, 0.0]])
+    loads = SpatialLoadSet(np.zeros((4, 6)), distributed=Q)
+    model = fit_prb(ROD, loads, 3, undetermined="continuum")  # no load twists the rod
+    assert [a for _, a in model.info["undetermined"]] == ["twist"] * 3
+    e = evaluate(model, ROD, loads)
+    assert e["e_f"] is None and e["e_m"] is None and e["normalisers"]["F_max"] is None
+    assert 0 < e["e_q"] < 0.2 and e["n_used"] == 4  # measured 0.070 %
