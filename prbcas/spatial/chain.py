@@ -212,6 +212,7 @@ class SpatialPRBModel:
         Parameters
         ----------
         w : array_like (6,) or (N, 6), or SpatialLoadSet
+            Tip wrenches; a SpatialLoadSet may carry loads along the rod.
         guess : array_like (n, 3) or (N, n, 3), optional
         options : ChainOptions, optional
             Newton settings and the accepted relative residual (default ``ChainOptions()``).
