@@ -10,6 +10,7 @@ K(φ − φ0) = τ(φ) from φ0 to a residual of at most 1e-9 N·mm, i.e. ~1e-10
 """
 
 import numpy as np
+import pytest
 from numpy.polynomial import legendre
 from scipy.optimize import root
 from scipy.spatial.transform import Rotation
@@ -116,3 +117,21 @@ def test_tip_only_calls_run_the_tip_load_solve_bit_for_bit():
         assert other.status == base.status
     one, empty = m.equilibrium(W[1]), m.equilibrium(W[1], point_loads=[])  # one wrench, an empty sequence
     assert np.array_equal(one.phi, empty.phi) and one.status == empty.status
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(point_loads=[(50.0, 0, 0, 1, 0, 0, 0)]), r"in \(0, S\]"),
+    (dict(point_loads=[(10.0, np.nan, 0, 1, 0, 0, 0)]), "finite"),
+    (dict(distributed=(0.0, 0.0)), "3 components"),
+    (dict(point_loads=[(10.0, True, 0, 1, 0, 0, 0)]), "7 numbers"),
+])
+def test_bad_loads_along_the_rod_are_refused_in_one_line(kwargs, match):
+    with pytest.raises(ValueError, match=match) as info:
+        model().equilibrium(np.zeros(6), **kwargs)
+    assert "\n" not in str(info.value)
+
+
+def test_loads_along_in_the_set_and_as_keywords_are_refused():
+    loads = SpatialLoadSet(np.zeros((2, 6)), distributed=(0.0, 0.0, 0.01))
+    with pytest.raises(ValueError, match="not both"):
+        model().equilibrium(loads, point_loads={10.0: np.zeros(6)})
