@@ -160,21 +160,20 @@ def solution_for(rod, loads, solution, mesh) -> RodBatchSolution:
         if solution.rod is not rod:
             raise ValueError("solution was computed for another rod")
         mine = loads if isinstance(loads, SpatialLoadSet) or loads is None else SpatialLoadSet(loads)
-        if mine is not None and not _same_loads(mine, solution.loads):
+        if mine is not None and not np.array_equal(mine.wrenches, solution.loads.wrenches):
             raise ValueError("solution was computed for other loads")
+        if mine is not None and not _same_along(mine.along, solution.loads.along):
+            raise ValueError("solution was computed for other loads along the rod")
         return solution
     if loads is None:
         raise ValueError("give loads (a SpatialLoadSet) or a precomputed solution")
     return solve_rods(rod, loads, mesh=mesh)
 
 
-def _same_loads(a: SpatialLoadSet, b: SpatialLoadSet) -> bool:
-    """The same tip wrenches and the same loads along the rod (arcs, values, distributed shapes and coefficients)."""
-    if not np.array_equal(a.wrenches, b.wrenches) or a.along.is_empty != b.along.is_empty:
-        return False
-    if a.along.is_empty:
-        return True
-    A, B = a.along, b.along
+def _same_along(A, B) -> bool:
+    """The same loads along the rod (arcs, point wrenches, distributed shapes and coefficients), or none in both."""
+    if A.is_empty or B.is_empty:
+        return A.is_empty and B.is_empty
     if (A.shapes is None) != (B.shapes is None) or not np.array_equal(A.arcs, B.arcs):
         return False
     shapes = A.shapes is None or (all(x is y or x == y for x, y in zip(A.shapes, B.shapes))

@@ -79,9 +79,9 @@ def test_a_solution_for_other_loads_along_the_rod_is_refused(solved):
     loads, sol = solved
     other = SpatialLoadSet(loads.wrenches, point_loads={30.0: 2 * loads.point_loads[30.0]},
                            distributed=loads.distributed)
-    with pytest.raises(ValueError, match="other loads"):
+    with pytest.raises(ValueError, match="other loads along the rod"):
         fit_prb(ROD, other, 3, solution=sol)
-    with pytest.raises(ValueError, match="other loads"):
+    with pytest.raises(ValueError, match="other loads along the rod"):
         fit_prb(ROD, SpatialLoadSet(loads.wrenches), 3, solution=sol)
 
 
