@@ -162,8 +162,11 @@ def _record_recipe(name: str, recipe: str, target: Path) -> None:
 
 
 def compile_functions(functions, name: str, build: bool = True,
-                      recipe: str | None = None) -> tuple[Path | None, bool]:
+                      recipe: str | None = None, extra_source: str = "") -> tuple[Path | None, bool]:
     """The shared library holding ``functions``, from the cache or compiled (``build``).
+
+    ``extra_source`` is C code appended to the generated file (it may call the Functions by name),
+    part of the library's hash.
 
     Returns ``(path, ready)``: the library's path in the cache and whether a verified library is
     there now. ``ready`` is False when nothing usable is cached and ``build`` is False or no compiler
@@ -176,6 +179,9 @@ def compile_functions(functions, name: str, build: bool = True,
         with tempfile.TemporaryDirectory(prefix="prbcas_cg_") as tmp:
             cg.generate(tmp + os.sep)
             source = Path(tmp, f"{name}.c")
+            if extra_source:
+                with open(source, "a", encoding="utf-8") as handle:
+                    handle.write("\n#include <stdlib.h>\n" + extra_source)
             key = hashlib.sha256(source.read_bytes() + ca.__version__.encode()).hexdigest()[:24]
             target = cache_dir() / f"{name}_{key}.so"
             if verified(target):

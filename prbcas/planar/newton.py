@@ -46,6 +46,7 @@ from . import (
     collocation_shape,
     envelope_ldl,
     lagrange,
+    newton_cloop,
     newton_graph,
     newton_loads,
 )
@@ -96,6 +97,7 @@ class NewtonEngine:
         self._for_c: dict | None = None
         self._recipe_digest: str | None = None
         self.compiled_path: Path | None = None
+        self._loop: newton_cloop.LoopSweep | None = None  # the compiled C loop, when in use
         self._buffers: dict = {}  # per Function: its CasADi buffer and NumPy arrays (see _evaluate)
 
     # -- the Newton Functions -----------------------------------------------------------------
@@ -120,6 +122,10 @@ class NewtonEngine:
     # -- evaluation ----------------------------------------------------------------------------
     def solve(self, z0: np.ndarray, w: np.ndarray):
         """One load from guess ``z0``: (z, iterations, relative residual)."""
+        if self._loop is not None:  # a sweep of one load without history starts from z0 itself
+            w = np.asarray(w, dtype=float).ravel()
+            Z, It, R, _, _ = self._loop.sweep(z0, z0, w, w, w[None, :])
+            return Z[0], int(It[0]), float(R[0])
         z, it, res, _, _ = self._blocks[1](z0, w)
         return z.full().ravel(), int(it), float(res)
 
@@ -151,6 +157,8 @@ class NewtonEngine:
             w0, z_prev, w_prev = W[0], z0, W[0]
         else:
             w0, z_prev, w_prev = history
+        if self._loop is not None:
+            return self._loop.sweep(z0, z_prev, w0, w_prev, W)
         f = self._sweep_block(size) if size > 1 else self._sweep_single()
         Z, _, _, _, It, R, C, G = self._evaluate(f, (z0, z_prev, w0, w_prev, Wp.T))
         n = self.col.n_unknowns
@@ -189,12 +197,23 @@ class NewtonEngine:
     def use_compiled(self, build: bool = True) -> bool:
         """Switch to the compiled Functions: load them from the cache, or (``build``) compile them.
 
+        Where it applies (:func:`prbcas.planar.newton_cloop.applicable`) the compiled engine is the C
+        loop of :mod:`prbcas.planar.newton_cloop`; ``PRBCAS_ENGINE=graph`` selects the compiled MX
+        graph instead (the engine before the loop, kept for comparison).
+
         Returns True when the compiled engine is in use; False (and the virtual machine stays in
         use) when no compiler is found, ``build`` is False and no library of this engine's recipe
         (:meth:`_recipe`) is cached, or compiling or loading fails (:mod:`prbcas.planar.compiled`).
         """
-        if self.compiled_path is not None:
+        want_loop = newton_cloop.applicable(self) and os.environ.get("PRBCAS_ENGINE", "").strip().lower() != "graph"
+        if self.compiled_path is not None and (self._loop is not None) == want_loop:
             return True
+        self.use_vm()
+        if want_loop:  # the C loop over the loads of a block (newton_cloop); else the compiled graph
+            loop = newton_cloop.load_loop(self, build)
+            if loop is not None:
+                self._loop, self.compiled_path = loop, loop.library
+                return True
         recipe = self._recipe()
         target = recipe_library("prbcas_engine", recipe)  # built before: no code generated at all
         if target is None:
@@ -250,6 +269,7 @@ class NewtonEngine:
         """Switch back to CasADi's virtual machine."""
         self._blocks = dict(self._vm)
         self.compiled_path = None
+        self._loop = None
 
 
 
