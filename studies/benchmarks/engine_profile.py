@@ -6,7 +6,16 @@ factorisation of ∇²Π_h, a solve with the factors, and the final residual wit
 checks. Their operation counts are exact (CasADi's ``n_instructions``, trigonometric calls counted
 apart); how often each runs per load follows from the iteration counts of a real sweep (682 CTR
 loads of V-B, continuation order; ``--quick``: 69 loads). The product is a machine-independent
-profile of one load; seconds on this machine are in ``round_two.md`` and ``work_precision.md``.
+profile of one load.
+
+Then seconds, on the default mesh, all in one run (medians of alternating repeats; the machine may
+be shared, its load average is recorded): each compiled part alone, called on 2000 points in one
+call (so no per-call overhead), times its calls per load: the arithmetic floor; the compiled
+engine alone (its block sweeps chained along the continuation order, no checks), as the MX graph
+(``PRBCAS_ENGINE=graph``) and as the C loop of :mod:`prbcas.planar.newton_cloop`; and the whole
+``solve_beams`` (ordering, chunks, acceptance, stability and resolution checks) with the virtual
+machine, the graph and the loop. The engine's time less the floor is the control flow's; the
+whole call less the engine's is Python's.
 
 Run: ``python -m studies.benchmarks.engine_profile [--quick] [--out DIR]`` →
 ``studies/results/benchmarks/engine_profile.{json,md}``.
@@ -14,11 +23,17 @@ Run: ``python -m studies.benchmarks.engine_profile [--quick] [--out DIR]`` →
 
 from __future__ import annotations
 
+import os
+import time
+
 import casadi as ca
 import numpy as np
 
 import prbcas
 from prbcas.planar.collocation import Mesh, discretise
+from prbcas.planar.compiled import compile_functions, load_compiled
+from prbcas.planar.solvers import solvers_for, unloaded_outcome
+from prbcas.planar.sweep import continuation_order
 from studies import _common as C
 from studies.benchmarks import _bench
 
@@ -85,7 +100,100 @@ def main(argv=None):
     md.append("\nOperations are CasADi SX instructions after common-subexpression elimination (inputs, outputs and "
               "constants not counted); the C compiler fuses each sine and cosine of one argument into one sincos call. "
               "The MX control flow around these Functions (if_else, mapaccum) adds copies of the state.\n")
-    _bench.write(res_dir, "engine_profile", data, "".join(md))
+    timing, md_t = _timings(beam, sub, 3 if args.quick else 7)
+    data["seconds"] = timing
+    _bench.write(res_dir, "engine_profile", data, "".join(md) + md_t)
+
+
+def _median_us(run, repeats: int, per: int) -> float:
+    """Median over ``repeats`` of the wall time of ``run()``, in µs per one of ``per`` items."""
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        run()
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times)) / per * 1e6
+
+
+def _part_floor(eng, calls: dict, repeats: int) -> dict:
+    """µs per call of each compiled SX part, mapped over 2000 points in one call (no call overhead)."""
+    N = 2000
+    parts = eng.components(ca.SX)
+    keys = ("gradient_curv", "factor", "solve", "final")
+    mapped = []
+    for key in keys:
+        m = parts[key].map(N)
+        ins = m.mx_in()
+        mapped.append(ca.Function(f"prbcas_profile_{key}", ins, m.call(ins)))
+    path, ready = compile_functions(mapped, "prbcas_profile_parts")
+    ext = load_compiled({f.name(): f.name() for f in mapped}, path) if ready else None
+    if ext is None:
+        return {}
+    rng = np.random.default_rng(0)
+    out = {}
+    for key, f in zip(keys, mapped):
+        e = ext[f.name()]
+        buf, run = e.buffer()  # NumPy arrays read and written in place: no conversion per call
+        ins = [0.1 * rng.standard_normal(e.nnz_in(i)) for i in range(e.n_in())]
+        outs = [np.zeros(e.nnz_out(i)) for i in range(e.n_out())]
+        for i, a in enumerate(ins):
+            buf.set_arg(i, memoryview(a))
+        for i, o in enumerate(outs):
+            buf.set_res(i, memoryview(o))
+        out[key] = {"us_per_call": _median_us(run, 3 * repeats, N), "calls_per_load": calls[key]}
+    return out
+
+
+def _engine_only(eng, W: np.ndarray, z0: np.ndarray, repeats: int) -> float:
+    """µs per load of the engine's block sweeps chained along W (continuation order), nothing else."""
+    block = eng.options.block
+
+    def run():
+        guess, hist = z0, None
+        for i in range(0, len(W), block):
+            Z = eng.sweep(guess, W[i:i + block], hist)[0]
+            hist = (W[i + len(Z) - 1], Z[-2] if len(Z) > 1 else guess, W[i + len(Z) - 2] if len(Z) > 1 else W[i])
+            guess = Z[-1]
+    return _median_us(run, repeats, len(W))
+
+
+def _timings(beam, loads, repeats: int) -> tuple[dict, str]:
+    """Seconds of the default mesh's parts, engines and whole solves (module notes), one run."""
+    col = discretise(beam)
+    sv = solvers_for(col)
+    eng = sv.engine
+    sol = prbcas.solve_beams(beam, loads, compiled=False)
+    steps = float(sol.iterations.mean())
+    calls = {"gradient_curv": 1 + steps, "factor": steps, "solve": steps + 1, "final": 1.0}
+    floor = _part_floor(eng, calls, repeats)
+    W = loads.wrenches[continuation_order(loads.wrenches)]
+    z0 = unloaded_outcome(sv).z
+    env = os.environ.get("PRBCAS_ENGINE")
+    modes = {"virtual machine": ("graph", False), "compiled MX graph": ("graph", True), "compiled C loop": ("", True)}
+    engines, whole = ({k: [] for k in modes} for _ in range(2))
+    try:
+        for _ in range(repeats):  # alternating, so that a change of the machine's load hits all alike
+            for name, (mode, compiled) in modes.items():
+                os.environ["PRBCAS_ENGINE"] = mode
+                prbcas.solve_beams(beam, loads.subset(np.arange(2)), compiled=compiled)  # switch (built once)
+                engines[name].append(_engine_only(eng, W, z0, 1))
+                whole[name].append(_median_us(lambda c=compiled: prbcas.solve_beams(beam, loads, compiled=c), 1,
+                                              len(W)))
+    finally:
+        os.environ.pop("PRBCAS_ENGINE", None) if env is None else os.environ.__setitem__("PRBCAS_ENGINE", env)
+    engines = {k: float(np.median(v)) for k, v in engines.items()}
+    whole = {k: float(np.median(v)) for k, v in whole.items()}
+    arith = sum(p["us_per_call"] * p["calls_per_load"] for p in floor.values())
+    rows = [(k, p["us_per_call"], p["calls_per_load"], p["us_per_call"] * p["calls_per_load"])
+            for k, p in floor.items()]
+    md = [f"\n### Seconds per load, default mesh ({len(W)} CTR loads, median of {repeats}; load average "
+          f"{_bench.machine()['load_average']})\n\n",
+          _bench.table(["compiled part (2000 in one call)", "µs per call", "calls per load", "µs per load"], rows),
+          f"\nArithmetic floor: **{arith:.1f} µs per load**.\n\n",
+          _bench.table(["engine", "engine alone, µs/load", "of it control flow (engine − floor)",
+                        "solve_beams, µs/load", "of it Python (solve_beams − engine)"],
+                       [(k, engines[k], engines[k] - arith, whole[k], whole[k] - engines[k]) for k in engines])]
+    return {"parts": floor, "arithmetic_floor_us": arith, "engine_us": engines, "solve_beams_us": whole}, "".join(md)
 
 
 if __name__ == "__main__":
