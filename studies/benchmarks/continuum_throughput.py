@@ -164,8 +164,20 @@ def _reference(loads, n_check: int) -> dict:
     return {"ref": ref, "t_ref": t_ref, "ref_vs_shoot": ref_vs_shoot}
 
 
+def _compiled(fresh, loads, graph: bool) -> float:
+    """One timed compiled sweep, with the compiled MX graph (``graph``, ``PRBCAS_ENGINE=graph``) or the
+    C loop; the engine is switched by an untimed two-load call first (it checks the library's checksum)."""
+    if graph:
+        os.environ["PRBCAS_ENGINE"] = "graph"
+    else:
+        os.environ.pop("PRBCAS_ENGINE", None)
+    prbcas.solve_beams(fresh, loads.subset(np.arange(2)), compiled=True)
+    return _timed(lambda: prbcas.solve_beams(fresh, loads, compiled=True))
+
+
 def _prbcas(loads, ref, repeats: int) -> dict:
-    """The batch engine: cold (building the Functions), then VM and compiled, best of ``repeats``."""
+    """The batch engine: cold (building the Functions), then VM and compiled (the C loop, and the MX
+    graph it replaces, alternating), best of ``repeats``."""
     fresh = prbcas.Beam.ctr_inner_tube()
     S = fresh.length
     t0 = time.perf_counter()
@@ -173,16 +185,34 @@ def _prbcas(loads, ref, repeats: int) -> dict:
     t_cold = time.perf_counter() - t0
     t_vm = min(_timed(lambda: prbcas.solve_beams(fresh, loads, compiled=False)) for _ in range(repeats))
     eng = solvers_for(discretise(fresh)).engine
-    t0 = time.perf_counter()
-    compiled_ok = eng.use_compiled(build=True)
-    t_compile = time.perf_counter() - t0
-    t_c = min(_timed(lambda: prbcas.solve_beams(fresh, loads, compiled=True)) for _ in range(repeats)) \
-        if compiled_ok else float("nan")
-    sol_c = prbcas.solve_beams(fresh, loads, compiled=compiled_ok)
-    return {"fresh": fresh, "sol": sol, "t_cold": t_cold, "t_vm": t_vm, "t_compile": t_compile, "t_c": t_c,
+    env = os.environ.pop("PRBCAS_ENGINE", None)
+    try:
+        t0 = time.perf_counter()
+        compiled_ok = eng.use_compiled(build=True)
+        t_compile = time.perf_counter() - t0
+        os.environ["PRBCAS_ENGINE"] = "graph"
+        t0 = time.perf_counter()
+        graph_ok = eng.use_compiled(build=True)
+        t_compile_graph = time.perf_counter() - t0
+        t_c, t_g = [], []
+        for _ in range(repeats if compiled_ok and graph_ok else 0):
+            t_g.append(_compiled(fresh, loads, graph=True))
+            t_c.append(_compiled(fresh, loads, graph=False))
+        sol_g = prbcas.solve_beams(fresh, loads, compiled=graph_ok)
+        os.environ.pop("PRBCAS_ENGINE", None)
+        sol_c = prbcas.solve_beams(fresh, loads, compiled=compiled_ok)
+    finally:
+        os.environ.pop("PRBCAS_ENGINE", None)
+        if env is not None:
+            os.environ["PRBCAS_ENGINE"] = env
+    same_status = [s.value for s in sol_c.status] == [s.value for s in sol_g.status] == [s.value for s in sol.status]
+    return {"fresh": fresh, "sol": sol, "t_cold": t_cold, "t_vm": t_vm, "t_compile": t_compile,
+            "t_compile_graph": t_compile_graph, "t_c": min(t_c, default=float("nan")),
+            "t_g": min(t_g, default=float("nan")),
             "err_prb": np.abs(sol.tips[:, :2] - ref.tips[:, :2]).max(axis=1) / S,
             "err_prb_theta": float(np.abs(sol.tips[:, 2] - ref.tips[:, 2]).max()),
-            "vm_vs_c": float(np.abs(sol.Z - sol_c.Z).max())}
+            "vm_vs_c": float(np.abs(sol.Z - sol_c.Z).max()), "graph_vs_c": float(np.abs(sol_g.Z - sol_c.Z).max()),
+            "same_status": same_status}
 
 
 def _loop(fresh, W, order, ref, sol) -> dict:
@@ -227,11 +257,14 @@ def _data(r: dict, N: int, args) -> dict:
                              else f"{len(runs)} runs of {len(runs[0])} consecutive loads"),
         "solve_bvp_tol": args.tol,
         "seconds": {"reference_64x8": r["t_ref"], "prbcas_cold_first_call": r["t_cold"], "prbcas_vm": r["t_vm"],
-                    "prbcas_compile_once": r["t_compile"], "prbcas_compiled": r["t_c"], "rootfinder_loop": r["t_loop"],
+                    "prbcas_compile_once": r["t_compile"], "prbcas_compiled": r["t_c"],
+                    "prbcas_compile_graph_once": r["t_compile_graph"], "prbcas_compiled_graph": r["t_g"],
+                    "rootfinder_loop": r["t_loop"],
                     "solve_bvp_subset_total": r["t_bvp_total"]},
         "per_load_seconds": per,
         "ratio_solve_bvp_over_prbcas_vm": per["solve_bvp"] / per["prbcas_vm"],
         "ratio_solve_bvp_over_prbcas_compiled": per["solve_bvp"] / per["prbcas_compiled"],
+        "ratio_solve_bvp_over_prbcas_compiled_graph": per["solve_bvp"] / per["prbcas_compiled_graph"],
         "ratio_solve_bvp_over_prbcas_vm_same_loads": per["solve_bvp"] / per["prbcas_vm_on_bvp_subset"],
         "ratio_rootfinder_loop_over_prbcas_vm": r["t_loop"] / r["t_vm"],
         "ratio_rootfinder_loop_over_prbcas_compiled": r["t_loop"] / r["t_c"],
@@ -239,6 +272,8 @@ def _data(r: dict, N: int, args) -> dict:
                               "solve_bvp_max": float(r["err_bvp"].max()), "rootfinder_loop_max": r["err_loop"],
                               "reference_vs_shooting": r["ref_vs_shoot"]},
         "prbcas_vm_vs_compiled_max_dz": r["vm_vs_c"],
+        "prbcas_graph_vs_loop_max_dz": r["graph_vs_c"],
+        "prbcas_statuses_equal_vm_graph_loop": r["same_status"],
         "rootfinder_loop_vs_batch_tip_over_S": r["loop_vs_batch"],
         "prbcas_failed": int(r["sol"].n_failed),
         "solve_bvp_failed": int((~r["bvp_ok"]).sum()),
@@ -254,7 +289,9 @@ def _markdown(data: dict, r: dict, N: int, tol: float) -> str:
     vm = per["prbcas_vm"]
     rows = [
         ("prbcas batch, CasADi VM", N, vm * 1e6, err_prb.max(), 1.0),
-        ("prbcas batch, compiled C", N, per["prbcas_compiled"] * 1e6, err_prb.max(), vm / per["prbcas_compiled"]),
+        ("prbcas batch, compiled MX graph (before)", N, per["prbcas_compiled_graph"] * 1e6, err_prb.max(),
+         vm / per["prbcas_compiled_graph"]),
+        ("prbcas batch, compiled C loop", N, per["prbcas_compiled"] * 1e6, err_prb.max(), vm / per["prbcas_compiled"]),
         ("prbcas batch, VM, solve_bvp's loads", subset.size, per["prbcas_vm_on_bvp_subset"] * 1e6,
          err_prb[subset].max(), vm / per["prbcas_vm_on_bvp_subset"]),
         ("per-load rootfinder loop (before)", N, per["rootfinder_loop"] * 1e6, r["err_loop"],
@@ -267,7 +304,8 @@ def _markdown(data: dict, r: dict, N: int, tol: float) -> str:
     return ("### Continuum throughput, CTR inner tube (V-B), measured in one run\n\n"
             + _bench.table(["solver", "loads", "µs per load", "max tip error / S", "speed vs prbcas VM"], rows)
             + f"\n- **solve_bvp / prbcas: {data['ratio_solve_bvp_over_prbcas_vm']:.0f}× (VM), "
-              f"{data['ratio_solve_bvp_over_prbcas_compiled']:.0f}× (compiled)**, on the same loads "
+              f"{data['ratio_solve_bvp_over_prbcas_compiled']:.0f}× (compiled C loop; the compiled MX graph before it: "
+              f"{data['ratio_solve_bvp_over_prbcas_compiled_graph']:.0f}×)**, on the same loads "
               f"{data['ratio_solve_bvp_over_prbcas_vm_same_loads']:.0f}× (VM); both below {TIP_TARGET:g}·S in tip "
               f"position against Mesh(64, 8) (which agrees with DOP853 shooting to {r['ref_vs_shoot']:.1e}·S).\n"
             + f"- The batch engine is {t_loop / t_vm:.1f}× (VM) / {t_loop / t_c:.1f}× (compiled) faster than the "
@@ -276,8 +314,9 @@ def _markdown(data: dict, r: dict, N: int, tol: float) -> str:
               f"median {ms['median']:.2f} ms, 90th percentile {ms['p90']:.2f} ms, max {ms['max']:.1f} ms per load; "
               f"{data['solve_bvp_failed']} failed.\n"
             + f"- prbcas: first call {r['t_cold']:.2f} s (building the CasADi Functions included); one-off compile "
-              f"{r['t_compile']:.2f} s (into an empty cache; later runs load it); VM and compiled results differ by "
-              f"{r['vm_vs_c']:.1e} rad at most.\n"
+              f"{r['t_compile']:.2f} s (the graph: {r['t_compile_graph']:.2f} s; into an empty cache; later runs load "
+              f"it); VM and compiled results differ by {r['vm_vs_c']:.1e} rad at most, graph and loop by "
+              f"{r['graph_vs_c']:.1e}; statuses equal: {r['same_status']}.\n"
             + f"- Load average during the run: {data['machine']['load_average']} on {os.cpu_count()} cores "
               "(the ratios are measured side by side).\n")
 
@@ -302,7 +341,7 @@ def main(argv=None):
     chunk = len(r["runs"][0]) if args.subset else None
     t_sub_vm = min(_timed(lambda: prbcas.solve_beams(r["fresh"], sub_loads, compiled=False, chunk_size=chunk))
                    for _ in range(args.repeats))
-    r["per"] = {"prbcas_vm": r["t_vm"] / N, "prbcas_compiled": r["t_c"] / N,
+    r["per"] = {"prbcas_vm": r["t_vm"] / N, "prbcas_compiled": r["t_c"] / N, "prbcas_compiled_graph": r["t_g"] / N,
                 "prbcas_vm_on_bvp_subset": t_sub_vm / r["subset"].size, "rootfinder_loop": r["t_loop"] / N,
                 "solve_bvp": float(r["bvp_secs"].mean())}
     data = _data(r, N, args)
@@ -326,7 +365,8 @@ def _figure(per, err_prb, err_bvp, bvp_secs, subset, tol, fig_dir):
     bins = np.logspace(np.log10(max(bvp_secs.min(), 1e-6) * 1e6) - 0.2, np.log10(bvp_secs.max() * 1e6) + 0.1, 40)
     a1.hist(bvp_secs * 1e6, bins=bins, color="tab:orange", alpha=0.8, label=f"solve_bvp per load (tol {tol:g})")
     for key, color, label in (("prbcas_vm", "tab:blue", "prbcas batch, VM (mean)"),
-                              ("prbcas_compiled", "tab:green", "prbcas batch, compiled (mean)"),
+                              ("prbcas_compiled_graph", "tab:olive", "prbcas batch, compiled MX graph (mean)"),
+                              ("prbcas_compiled", "tab:green", "prbcas batch, compiled C loop (mean)"),
                               ("rootfinder_loop", "tab:gray", "per-load rootfinder loop (mean)")):
         a1.axvline(per[key] * 1e6, color=color, lw=2, label=label)
     a1.axvline(per["solve_bvp"] * 1e6, color="tab:red", lw=2, ls="--", label="solve_bvp (mean)")
