@@ -59,7 +59,7 @@ from .newton_system import components, newton_system
 
 #: The modules whose code the engine's Functions are built from: part of the compiled recipe.
 CODE_MODULES = (newton_graph, newton_system_module, envelope_ldl, collocation_module, lagrange, collocation_shape,
-                collocation_checks, compiled_module, collocation_loads, newton_loads)
+                collocation_checks, compiled_module, collocation_loads, newton_loads, newton_cloop)
 
 
 class NewtonEngine:
@@ -214,6 +214,8 @@ class NewtonEngine:
             if loop is not None:
                 self._loop, self.compiled_path = loop, loop.library
                 return True
+            if build:  # it could not be built (reported once): no second attempt with the graph
+                return False
         recipe = self._recipe()
         target = recipe_library("prbcas_engine", recipe)  # built before: no code generated at all
         if target is None:
