@@ -45,6 +45,8 @@ from studies import _common as C
 from studies.benchmarks import _bench
 
 TIP_TARGET = 1e-8  # tip position accuracy required of both contestants, relative to S
+#: The clock of every timing: wall time, or with ``--cpu`` this process's CPU time (a shared machine).
+CLOCK = {"now": time.perf_counter}
 
 
 # -- scipy contestants --------------------------------------------------------------------------
@@ -91,9 +93,9 @@ def run_solve_bvp(W, EI, k0, S, tol):
     tips, secs, nodes, ok = [], [], [], []
     for w in W:
         fun, fun_jac, bc, bc_jac = _bvp_problem(w, EI, k0)
-        t0 = time.perf_counter()
+        t0 = CLOCK["now"]()
         sol = solve_bvp(fun, bc, x, y, tol=tol, fun_jac=fun_jac, bc_jac=bc_jac, max_nodes=100000)
-        secs.append(time.perf_counter() - t0)
+        secs.append(CLOCK["now"]() - t0)
         ok.append(bool(sol.success))
         nodes.append(sol.x.size)
         tips.append([sol.y[1, -1], sol.y[2, -1], sol.y[0, -1]])
@@ -126,11 +128,11 @@ def rootfinder_loop(beam, W_ordered):
                        {"error_on_fail": False, "abstol": 1e-12 * g_scale, "abstolStep": 1e-15, "max_iter": 40})
     z = col.z_unloaded
     Z = np.empty((len(W_ordered), col.n_unknowns))
-    t0 = time.perf_counter()
+    t0 = CLOCK["now"]()
     for i, w in enumerate(W_ordered):
         z = np.asarray(rf(z, w)).ravel()
         Z[i] = z
-    return Z, time.perf_counter() - t0
+    return Z, CLOCK["now"]() - t0
 
 
 # -- the benchmark --------------------------------------------------------------------------------
@@ -143,6 +145,8 @@ def _arguments(argv):
                     "always with --quick)")
     ap.add_argument("--tol", type=float, default=1e-8, help="solve_bvp tol")
     ap.add_argument("--repeats", type=int, help="repeats of the prbcas timings, best kept (default 3; --quick 1)")
+    ap.add_argument("--cpu", action="store_true", help="time by this process's CPU time instead of wall time "
+                    "(on a machine shared with other jobs)")
     args = ap.parse_args(argv)
     _bench.defaults(args, blocks=(10, 2), block_length=(40, 20), repeats=(3, 1))
     args.subset = args.subset or args.quick
@@ -256,6 +260,7 @@ def _data(r: dict, N: int, args) -> dict:
         "solve_bvp_subset": ("all loads, one warm-started sweep" if not args.subset
                              else f"{len(runs)} runs of {len(runs[0])} consecutive loads"),
         "solve_bvp_tol": args.tol,
+        "clock": "process_time" if args.cpu else "perf_counter",
         "seconds": {"reference_64x8": r["t_ref"], "prbcas_cold_first_call": r["t_cold"], "prbcas_vm": r["t_vm"],
                     "prbcas_compile_once": r["t_compile"], "prbcas_compiled": r["t_c"],
                     "prbcas_compile_graph_once": r["t_compile_graph"], "prbcas_compiled_graph": r["t_g"],
@@ -323,6 +328,7 @@ def _markdown(data: dict, r: dict, N: int, tol: float) -> str:
 
 def main(argv=None):
     args = _arguments(argv)
+    CLOCK["now"] = time.process_time if args.cpu else time.perf_counter
     res_dir, fig_dir = _bench.output_dirs(args)
     # a private, empty engine cache: the compile is measured, not loaded from an earlier run
     os.environ["PRBCAS_CACHE_DIR"] = tempfile.mkdtemp(prefix="prbcas_bench_cache_")
@@ -350,9 +356,9 @@ def main(argv=None):
 
 
 def _timed(fn):
-    t0 = time.perf_counter()
+    t0 = CLOCK["now"]()
     fn()
-    return time.perf_counter() - t0
+    return CLOCK["now"]() - t0
 
 
 def _figure(per, err_prb, err_bvp, bvp_secs, subset, tol, fig_dir):

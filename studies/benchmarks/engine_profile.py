@@ -8,14 +8,16 @@ apart); how often each runs per load follows from the iteration counts of a real
 loads of V-B, continuation order; ``--quick``: 69 loads). The product is a machine-independent
 profile of one load.
 
-Then seconds, on the default mesh, all in one run (medians of alternating repeats; the machine may
-be shared, its load average is recorded): each compiled part alone, called on 2000 points in one
+Then seconds, on the default mesh, all in one run: CPU time of this process (``time.process_time``:
+on a shared machine the wall time also counts the other processes' turns), medians of alternating
+repeats, the load average recorded: each compiled part alone, called on 2000 points in one
 call (so no per-call overhead), times its calls per load: the arithmetic floor; the compiled
 engine alone (its block sweeps chained along the continuation order, no checks), as the MX graph
 (``PRBCAS_ENGINE=graph``) and as the C loop of :mod:`prbcas.planar.newton_cloop`; and the whole
 ``solve_beams`` (ordering, chunks, acceptance, stability and resolution checks) with the virtual
-machine, the graph and the loop. The engine's time less the floor is the control flow's; the
-whole call less the engine's is Python's.
+machine, the graph and the loop; and scipy's ``solve_bvp`` (tol 1e-8, warm-started along the same
+continuation order, as in ``continuum_throughput.py``) on the same loads, once. The engine's time
+less the floor is the control flow's; the whole call less the engine's is Python's.
 
 Run: ``python -m studies.benchmarks.engine_profile [--quick] [--out DIR]`` →
 ``studies/results/benchmarks/engine_profile.{json,md}``.
@@ -106,12 +108,12 @@ def main(argv=None):
 
 
 def _median_us(run, repeats: int, per: int) -> float:
-    """Median over ``repeats`` of the wall time of ``run()``, in µs per one of ``per`` items."""
+    """Median over ``repeats`` of the CPU time of ``run()``, in µs per one of ``per`` items."""
     times = []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         run()
-        times.append(time.perf_counter() - t0)
+        times.append(time.process_time() - t0)
     return float(np.median(times)) / per * 1e6
 
 
@@ -183,6 +185,10 @@ def _timings(beam, loads, repeats: int) -> tuple[dict, str]:
         os.environ.pop("PRBCAS_ENGINE", None) if env is None else os.environ.__setitem__("PRBCAS_ENGINE", env)
     engines = {k: float(np.median(v)) for k, v in engines.items()}
     whole = {k: float(np.median(v)) for k, v in whole.items()}
+    from studies.benchmarks.continuum_throughput import run_solve_bvp
+
+    bvp = _median_us(lambda: run_solve_bvp(W, float(beam.EI(0.0)), float(beam.curvature(0.0)), beam.length, 1e-8),
+                     1, len(W))
     arith = sum(p["us_per_call"] * p["calls_per_load"] for p in floor.values())
     rows = [(k, p["us_per_call"], p["calls_per_load"], p["us_per_call"] * p["calls_per_load"])
             for k, p in floor.items()]
@@ -191,9 +197,12 @@ def _timings(beam, loads, repeats: int) -> tuple[dict, str]:
           _bench.table(["compiled part (2000 in one call)", "µs per call", "calls per load", "µs per load"], rows),
           f"\nArithmetic floor: **{arith:.1f} µs per load**.\n\n",
           _bench.table(["engine", "engine alone, µs/load", "of it control flow (engine − floor)",
-                        "solve_beams, µs/load", "of it Python (solve_beams − engine)"],
-                       [(k, engines[k], engines[k] - arith, whole[k], whole[k] - engines[k]) for k in engines])]
-    return {"parts": floor, "arithmetic_floor_us": arith, "engine_us": engines, "solve_beams_us": whole}, "".join(md)
+                        "solve_beams, µs/load", "of it Python (solve_beams − engine)", "solve_bvp / solve_beams"],
+                       [(k, engines[k], engines[k] - arith, whole[k], whole[k] - engines[k], bvp / whole[k])
+                        for k in engines]),
+          f"\nscipy solve_bvp (tol 1e-8, warm-started, same loads): {bvp:.0f} µs per load.\n"]
+    return {"parts": floor, "arithmetic_floor_us": arith, "engine_us": engines, "solve_beams_us": whole,
+            "solve_bvp_us": bvp, "clock": "process_time"}, "".join(md)
 
 
 if __name__ == "__main__":
