@@ -25,8 +25,10 @@ CasADi's sparse ``ldl`` (fastest to interpret). The one compiled to C, where a c
 (a shared library kept in a cache directory, :mod:`prbcas.planar.compiled`), writes the gradient,
 the load coefficients, the assembly and an envelope LDLᵀ (:mod:`prbcas.planar.envelope_ldl`) out
 as scalar SX code with common subexpressions merged; generic sparse-matrix loops cost most of the
-compiled time otherwise. Every tolerance and budget comes from a
-:class:`prbcas.core.options.NewtonOptions` given to the engine.
+compiled time otherwise. Where those scalar components exist, the compiled engine is instead a plain C
+loop over the loads of a block around them (:mod:`prbcas.planar.newton_cloop`, the same iteration
+without the graph's control flow; ``PRBCAS_ENGINE=graph`` keeps the compiled graph). Every
+tolerance and budget comes from a :class:`prbcas.core.options.NewtonOptions` given to the engine.
 """
 
 from __future__ import annotations
