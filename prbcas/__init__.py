@@ -30,15 +30,16 @@ from .io.config_reader import ConfigError
 from .io.export import export_model, read_model, write_model
 from .io.mjcf import to_mjcf
 from .io.urdf import to_urdf
+from .obstacles import Circle, Point, Wall  # also makes prbcas.obstacles the module
 from .planar import BatchSolution, Beam, BeamSolution, Mesh
 from .planar.chain import Equilibrium, PRBModel, SingularConfigurationError, UnobservableWrenchWarning
 from .planar.config import load_config
+from .planar.contact_solve import solve_beam, solve_beams  # obstacles=: prbcas.planar.contact
 from .planar.fit import CoupledOptions, FitError, FitWarning, chen_3r, fit_prb, fit_prb_coupled, howell_1r, su_3r
 from .planar.loads import LoadSet, gravity_load
 from .planar.mesh_choice import coarsest_mesh
 from .planar.metrics import evaluate
 from .planar.modes import modes
-from .planar.solve import solve_beam, solve_beams
 
 _moved.install()  # old module paths (prbcas.chain, prbcas.elastica, ...) keep working, with a warning
 
@@ -52,7 +53,7 @@ __all__ = [
     "Status", "ContinuumOptions", "NewtonOptions", "IpoptOptions", "ChainOptions", "FitError", "FitWarning",
     "estimate_wrench_from_shape", "estimate_wrench_from_tip", "observability", "spatial",
     "SingularConfigurationError", "UnobservableWrenchWarning", "coarsest_mesh", "CoupledOptions", "RodOptions",
-    "RodNewtonOptions", "modes", "gravity_load",
+    "RodNewtonOptions", "modes", "gravity_load", "obstacles", "Point", "Wall", "Circle",
 ]
 
 

@@ -1,0 +1,97 @@
+"""``prbcas.solve_beam`` and ``prbcas.solve_beams`` with an ``obstacles=`` keyword.
+
+Without obstacles they are :func:`prbcas.planar.solve.solve_beam` and
+:func:`prbcas.planar.solve.solve_beams` themselves (the same call, bit for bit); with obstacles the
+contact solve of :mod:`prbcas.planar.contact`, load by load.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import solve as _solve
+from .contact import ContactSolution, solve_contact
+from .loads import LoadSet
+
+__all__ = ["solve_beam", "solve_beams", "ContactBatch"]
+
+
+def _refuse_spatial(member) -> None:
+    from .member import Beam
+
+    if not isinstance(member, Beam):
+        raise ValueError(f"obstacles: contact is solved for the planar prbcas.Beam only, got {type(member).__name__} "
+                         "(the spatial rod's contact is not implemented)")
+
+
+def solve_beam(beam, wrench, mesh=None, solver: str = "newton", guess=None, options=None, *, obstacles=None,
+               point_loads=None, distributed=None):
+    """:func:`prbcas.planar.solve.solve_beam`, against ``obstacles`` if given (:mod:`prbcas.obstacles`).
+
+    With obstacles the result is a :class:`prbcas.planar.contact.ContactSolution` whose ``contacts``
+    hold each contact's arc ``s`` (mm), ``force`` on the member (N, base frame) and ``point`` (mm);
+    ``solver`` and ``guess`` then apply to the inner solves' defaults only (the detection starts
+    from the unloaded shape).
+    """
+    if obstacles is None:
+        return _solve.solve_beam(beam, wrench, mesh, solver, guess, options, point_loads=point_loads,
+                                 distributed=distributed)
+    _refuse_spatial(beam)
+    return solve_contact(beam, wrench, obstacles, mesh, options, point_loads, distributed)
+
+
+@dataclass
+class ContactBatch:
+    """The contact solutions of a load set, one :class:`ContactSolution` per load (``solutions``)."""
+
+    solutions: list
+    wall_time: float
+
+    def __len__(self) -> int:
+        return len(self.solutions)
+
+    def __getitem__(self, q: int) -> ContactSolution:
+        return self.solutions[q]
+
+    @property
+    def success(self) -> np.ndarray:
+        return np.array([s.success for s in self.solutions])
+
+    @property
+    def status(self) -> list:
+        return [s.status for s in self.solutions]
+
+    @property
+    def tips(self) -> np.ndarray:
+        """N×3 tip poses (NaN rows for failed loads)."""
+        return np.array([s.tip if s.success else np.full(3, np.nan) for s in self.solutions])
+
+    @property
+    def contacts(self) -> list:
+        """Per load, its list of contacts."""
+        return [s.contacts for s in self.solutions]
+
+
+def solve_beams(beam, loads, mesh=None, solver: str = "newton", progress: bool = False, executor=None,
+                chunk_size=None, compiled=None, options=None, *, obstacles=None, point_loads=None,
+                distributed=None):
+    """:func:`prbcas.planar.solve.solve_beams`, against ``obstacles`` if given: then a :class:`ContactBatch`,
+    each load solved by :func:`solve_beam` in this process (``executor``, ``chunk_size`` and
+    ``compiled`` are for the sweep without obstacles; tip wrenches only with obstacles, and the
+    loads along the member by the keywords)."""
+    if obstacles is None:
+        return _solve.solve_beams(beam, loads, mesh, solver, progress, executor, chunk_size, compiled, options,
+                                  point_loads=point_loads, distributed=distributed)
+    _refuse_spatial(beam)
+    if isinstance(loads, LoadSet):
+        if not loads.along.is_empty:
+            raise ValueError("obstacles: give the loads along the member as point_loads=/distributed= keywords")
+        W = loads.wrenches
+    else:
+        W = LoadSet(loads).wrenches
+    t0 = time.perf_counter()
+    out = [solve_contact(beam, w, obstacles, mesh, options, point_loads, distributed) for w in W]
+    return ContactBatch(out, time.perf_counter() - t0)
