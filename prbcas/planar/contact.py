@@ -153,17 +153,25 @@ def complementarity(sol, obstacles, n: int | None = None) -> float:
 
 
 def check_clear(beam, obstacles, mesh=None) -> None:
-    """Refuse obstacles that the unloaded member already penetrates (or, for a pin, touches)."""
+    """Refuse obstacles that the unloaded member already penetrates (or, for a pin, lies within 1e-6·S of)."""
     col = discretise(beam, mesh)
     s = np.linspace(0.0, beam.length, 20 * (col.n_unknowns + 1))
-    pts = col.shape(col.z_unloaded, s)[0]
+    pts = col.shape(col.z_unloaded, s)[0][:, :2]
     for i, o in enumerate(obstacles):
-        g = o.gaps(pts)
-        pin = isinstance(o, Point) and o.radius == 0.0
-        if (g.min() < -PENETRATION_TOL) or (pin and g.min() <= PENETRATION_TOL * beam.length):
+        g = _polyline_distance(pts, o.center) if _is_pin(o) else o.gaps(pts)
+        if g.min() < (1e-6 * beam.length if _is_pin(o) else -PENETRATION_TOL):
             k = int(np.argmin(g))
             raise ValueError(f"obstacle {i} ({o!r}) is penetrated by the unloaded member (gap {g[k]:.3g} mm "
                              f"at s = {s[k]:.4g} mm): place it outside the unloaded shape")
+
+
+def _polyline_distance(pts, c) -> np.ndarray:
+    """The distance of point c to each segment of the polyline ``pts`` (and a last entry for the end)."""
+    a, b = pts[:-1], pts[1:]
+    ab = b - a
+    t = np.clip(np.einsum("ij,ij->i", c - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300), 0.0, 1.0)
+    d = np.linalg.norm(a + t[:, None] * ab - c, axis=1)
+    return np.append(d, np.linalg.norm(pts[-1] - c))
 
 
 def solve_contact(beam, wrench, obstacles, mesh=None, options=None, point_loads=None, distributed=None,
