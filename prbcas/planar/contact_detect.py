@@ -119,7 +119,7 @@ def detect(col, p, obstacles, z0, arcs=None):
     """Solve the constrained minimisation from ``z0``: (z, guesses, ok, message).
 
     ``guesses`` are the active runs (:class:`ContactGuess`), per obstacle in arc order; a force is
-    active above 1e-9 of the largest one (or 1e-14 N).
+    active above 1e-9 of the largest one and of the load's residual scale / S (N).
     """
     arcs = check_arcs(col) if arcs is None else arcs
     solver, scale = build_detector(col, obstacles, arcs)
@@ -128,7 +128,9 @@ def detect(col, p, obstacles, z0, arcs=None):
     stats = solver.stats()
     ok = bool(stats["success"])
     lam = -np.asarray(res["lam_g"]).ravel() * scale  # N: CasADi's multipliers of g ≥ 0 are ≤ 0
-    tol = max(1e-14, 1e-9 * float(np.max(np.abs(lam), initial=0.0)))
+    S = col.beam.length
+    force_scale = col.parameter_scale(np.asarray(p, dtype=float)) / S
+    tol = max(1e-9 * force_scale, 1e-9 * float(np.max(np.abs(lam), initial=0.0)))
     guesses = []
     for o in range(len(obstacles)):
         li = lam[o * P:(o + 1) * P]
