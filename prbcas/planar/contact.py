@@ -30,6 +30,7 @@ from ..core.status import Status
 from ..obstacles import Point, Wall, check_obstacles
 from .collocation import discretise
 from .contact_detect import detect
+from .contact_newton import equilibrium_near
 from .solution import BeamSolution
 from .solve import solve_beam as _solve_beam
 
@@ -95,7 +96,7 @@ class _Problem:
         self.beam, self.w, self.obst, self.mesh, self.options = beam, wrench, obstacles, mesh, options
         self.fixed, self.user, self.distributed = fixed, list(point_loads or []), distributed
         self.S = beam.length
-        self.last = None
+        self.last = self.near = None
 
     def loads(self, contacts):
         """The point loads of the user, the line contacts' discrete forces and the point contacts."""
@@ -105,9 +106,16 @@ class _Problem:
         return out
 
     def solve(self, contacts):
+        """The equilibrium under the loads of ``contacts``: the continuum's own solve without contact forces,
+        else Newton from the last shape (:func:`prbcas.planar.contact_newton.equilibrium_near`)."""
         loads = self.loads(contacts)
-        sol = _solve_beam(self.beam, self.w, self.mesh, options=self.options, point_loads=loads or None,
-                          distributed=self.distributed)
+        if len(loads) == len(self.user):
+            sol = _solve_beam(self.beam, self.w, self.mesh, options=self.options, point_loads=loads or None,
+                              distributed=self.distributed)
+        else:
+            sol = equilibrium_near(self.beam, self.w, self.mesh, loads, self.distributed, self.near, self.options)
+            if sol.success:
+                self.near = sol
         self.last = sol
         return sol
 
@@ -200,6 +208,7 @@ def solve_contact(beam, wrench, obstacles, mesh=None, options=None, point_loads=
         normals = obstacles[g.obstacle].normal(pts)
         fixed += [(float(s), lam * n) for s, lam, n in zip(g.arcs, g.forces, normals)]
     prob = _Problem(beam, w, obstacles, fixed, mesh, options, point_loads, distributed)
+    prob.near = BeamSolution(col, w, z, True, Status.SUCCESS, 0, "ipopt", why, parameters=base.parameters)
     points = [g for g in guesses if not g.line]
     shape_at = lambda s: col.shape(z, [s])[0, 0]  # noqa: E731
     for _round in range(4):
