@@ -20,7 +20,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import fsolve
 
 import prbcas
-from prbcas.obstacles import Point, Wall
+from prbcas.obstacles import Circle, Point, Wall
 
 EI, S = prbcas.Beam.catheter().EI(0.0), 50.0
 
@@ -70,6 +70,23 @@ def shoot_tip_wall(wrench, y_wall, guess):
     assert ier == 1, msg
     _, b = _integrate(u[0], F + np.array([0.0, -u[1]]), np.zeros(2), S)
     return np.array([0.0, -u[1]]), np.array([b[2], b[3], b[0]])
+
+
+def shoot_tip_lumen(wrench, center, radius, guess):
+    """(force (2,), tip) of a tip contact inside the lumen (``center``, ``radius``): unknowns (m(0), λ, φ),
+    conditions r(S) = c − R(cos φ, sin φ) (the force along the inward normal) and m(S) = m_tip."""
+    F, m_tip, c = np.asarray(wrench[:2], dtype=float), wrench[2], np.asarray(center, dtype=float)
+
+    def eqs(u):
+        m0, lam, phi = u
+        _, b = _integrate(m0, F + lam * np.array([np.cos(phi), np.sin(phi)]), np.zeros(2), S)
+        return [b[2] - c[0] + radius * np.cos(phi), b[3] - c[1] + radius * np.sin(phi), b[1] - m_tip]
+
+    u, info, ier, msg = fsolve(eqs, guess, xtol=1e-13, full_output=True)
+    assert ier == 1 and np.max(np.abs(eqs(u))) < 1e-10, msg
+    f = u[1] * np.array([np.cos(u[2]), np.sin(u[2])])
+    _, b = _integrate(u[0], F + f, np.zeros(2), S)
+    return f, np.array([b[2], b[3], b[0]])
 
 
 @pytest.fixture(scope="module")
@@ -123,3 +140,15 @@ def test_untouched_obstacle_and_no_obstacles_leave_the_solve_unchanged(beam):
     far = prbcas.solve_beam(beam, w, point_loads=loads, obstacles=[Wall([0.0, -30.0], [0.0, 1.0])])
     assert far.success and far.contacts == []
     np.testing.assert_allclose(far.tip, plain.tip, rtol=0, atol=1e-12 * S)
+
+
+@pytest.mark.parametrize("fy", [0.05, 0.2])
+def test_tip_contact_inside_a_lumen_matches_shooting(beam, fy):
+    """A compressed tip held by the vessel wall (unstable under the same dead load: the wall holds it)."""
+    w, lumen = [0.0, fy, 0.0], Circle([25.0, -10.0], 30.0)
+    sol = prbcas.solve_beam(beam, w, obstacles=[lumen])
+    c = sol.contacts[0]
+    f_ref, tip_ref = shoot_tip_lumen(w, lumen.center, lumen.radius,
+                                     [sol.moment([0.0])[0], c.magnitude, np.arctan2(c.force[1], c.force[0])])
+    assert c.kind == "tip"
+    _check_contact(sol, S, f_ref, tip_ref, lumen)
