@@ -214,10 +214,10 @@ def solve_contact(beam, wrench, obstacles, mesh=None, options=None, point_loads=
     for _round in range(4):
         plan, u0 = _start(points, obstacles, shape_at, beam.length)
         if plan:
-            out = root(prob.residual, u0, args=(plan,), method="hybr", options={"xtol": 1e-13})
-            contacts = prob.unpack(out.x, plan)
+            x = _root(prob, u0, plan)
+            contacts = prob.unpack(x, plan)
             sol = prob.solve(contacts)
-            converged = sol.success and float(np.max(np.abs(prob.residual(out.x, plan)))) < 1e-12
+            converged = sol.success and float(np.max(np.abs(prob.residual(x, plan)))) <= ROOT_TOL
             contacts = [_oriented(c, obstacles, phi0) for c, phi0 in zip(contacts, u0_angles(plan, u0))]
         else:
             contacts, sol, converged = [], prob.solve([]), True
@@ -233,6 +233,21 @@ def solve_contact(beam, wrench, obstacles, mesh=None, options=None, point_loads=
         msg = "line contact: discrete forces at the check arcs of the constrained minimisation"
         return _finish(sol, found, obstacles, point_loads, True, sol.status, msg, tol)
     return _finish(sol, found, obstacles, point_loads, True, sol.status, sol.message, tol)
+
+
+#: The contact conditions' tolerance (positions relative to S, angles' cosines): 1e-11·S mm on the obstacle.
+ROOT_TOL = 1e-11
+
+
+def _root(prob, u0, plan, restarts: int = 2):
+    """scipy's hybrid Powell method on the contact conditions, restarted (a fresh Jacobian) while above 1e-13."""
+    x = u0
+    for _ in range(1 + restarts):
+        out = root(prob.residual, x, args=(plan,), method="hybr", options={"xtol": 1e-14})
+        x = out.x
+        if np.max(np.abs(out.fun)) <= 1e-13:
+            break
+    return x
 
 
 def u0_angles(plan, u0):
