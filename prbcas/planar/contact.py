@@ -183,8 +183,11 @@ def _polyline_distance(pts, c) -> np.ndarray:
 
 
 def solve_contact(beam, wrench, obstacles, mesh=None, options=None, point_loads=None, distributed=None,
-                  tol: float = PENETRATION_TOL) -> ContactSolution:
+                  tol: float = PENETRATION_TOL, guess: BeamSolution | None = None) -> ContactSolution:
     """Solve the elastica under ``wrench`` (and loads along the member) against ``obstacles``: see the module notes.
+
+    ``guess`` (a solution of the same member, e.g. the previous load of a sweep) is where the
+    constrained minimisation starts (default: the unloaded shape), so a sweep follows one branch.
 
     Returns
     -------
@@ -197,7 +200,8 @@ def solve_contact(beam, wrench, obstacles, mesh=None, options=None, point_loads=
     base = _solve_beam(beam, wrench, mesh, options=options, point_loads=point_loads, distributed=distributed)
     w = np.asarray(base.wrench, dtype=float)
     col, p = base.collocation, (base.wrench if base.parameters is None else base.parameters)
-    z, guesses, ok, why = detect(col, p, obstacles, col.z_unloaded)
+    z0 = col.z_unloaded if guess is None else guess.shape(col.node_s[1:])[:, 2]
+    z, guesses, ok, why = detect(col, p, obstacles, z0)
     if not ok:
         return _finish(base, [], obstacles, point_loads, False, Status.INFEASIBLE,
                        f"the constrained energy minimisation failed ({why})", tol)

@@ -15,6 +15,7 @@ import numpy as np
 from . import solve as _solve
 from .contact import ContactSolution, solve_contact
 from .loads import LoadSet
+from .solution import BeamSolution
 
 __all__ = ["solve_beam", "solve_beams", "ContactBatch"]
 
@@ -33,14 +34,18 @@ def solve_beam(beam, wrench, mesh=None, solver: str = "newton", guess=None, opti
 
     With obstacles the result is a :class:`prbcas.planar.contact.ContactSolution` whose ``contacts``
     hold each contact's arc ``s`` (mm), ``force`` on the member (N, base frame) and ``point`` (mm);
-    ``solver`` and ``guess`` then apply to the inner solves' defaults only (the detection starts
-    from the unloaded shape).
+    ``guess`` is then a previous :class:`prbcas.BeamSolution` of the same member (the detection
+    starts from its shape; default the unloaded shape) and ``solver`` is not used (the contact solve
+    has its own: IPOPT, then Newton under the contact forces).
     """
     if obstacles is None:
         return _solve.solve_beam(beam, wrench, mesh, solver, guess, options, point_loads=point_loads,
                                  distributed=distributed)
     _refuse_spatial(beam)
-    return solve_contact(beam, wrench, obstacles, mesh, options, point_loads, distributed)
+    if guess is not None and not isinstance(guess, BeamSolution):
+        raise ValueError("with obstacles, guess must be a prbcas.BeamSolution of the same member (a previous "
+                         f"solution), got {type(guess).__name__}")
+    return solve_contact(beam, wrench, obstacles, mesh, options, point_loads, distributed, guess=guess)
 
 
 @dataclass
@@ -81,7 +86,8 @@ def solve_beams(beam, loads, mesh=None, solver: str = "newton", progress: bool =
     """:func:`prbcas.planar.solve.solve_beams`, against ``obstacles`` if given: then a :class:`ContactBatch`,
     each load solved by :func:`solve_beam` in this process (``executor``, ``chunk_size`` and
     ``compiled`` are for the sweep without obstacles; tip wrenches only with obstacles, and the
-    loads along the member by the keywords)."""
+    loads along the member by the keywords). The loads are solved in the order given, each from the
+    previous converged solution, so that an ordered load path stays on one branch."""
     if obstacles is None:
         return _solve.solve_beams(beam, loads, mesh, solver, progress, executor, chunk_size, compiled, options,
                                   point_loads=point_loads, distributed=distributed)
@@ -93,5 +99,8 @@ def solve_beams(beam, loads, mesh=None, solver: str = "newton", progress: bool =
     else:
         W = LoadSet(loads).wrenches
     t0 = time.perf_counter()
-    out = [solve_contact(beam, w, obstacles, mesh, options, point_loads, distributed) for w in W]
+    out, prev = [], None
+    for w in W:  # in the given order, each load starting from the previous solution (one branch)
+        out.append(solve_contact(beam, w, obstacles, mesh, options, point_loads, distributed, guess=prev))
+        prev = out[-1] if out[-1].success else prev
     return ContactBatch(out, time.perf_counter() - t0)

@@ -96,7 +96,8 @@ def chain_contact_equilibrium(model, wrench, obstacles, guess=None, active_tol: 
     wrench : array_like (3,)
     obstacles : sequence of prbcas.obstacles Point / Wall / Circle
     guess : array_like (n,), optional
-        Joint angles to start from (default φ0; they must clear the obstacles).
+        Joint angles to start from (default φ0; IPOPT may start from a pose that penetrates). The
+        unloaded pose φ0 must clear the obstacles.
     active_tol : float
         A multiplier above ``active_tol`` × the largest one (and 1e-9 of |F| + (|m| + max k)/L, N) is a contact.
 
@@ -112,8 +113,10 @@ def chain_contact_equilibrium(model, wrench, obstacles, guess=None, active_tol: 
     w = np.asarray(wrench, dtype=float)
     if w.shape != (3,) or not np.isfinite(w).all():
         raise ValueError(f"wrench must be three finite numbers [fx, fy, m] (N, N, N·mm), got {wrench!r}")
+    _check_clear(model, obstacles, model.phi0)
     phi0 = np.asarray(model.phi0 if guess is None else guess, dtype=float)
-    _check_clear(model, obstacles, phi0)
+    if phi0.shape != (model.dof,) or not np.isfinite(phi0).all():
+        raise ValueError(f"guess must be {model.dof} finite joint angles (rad), got {guess!r}")
     solver, where, scale = _build(model, obstacles)
     res = solver(x0=phi0, p=w, lbg=0.0, ubg=np.inf)
     stats = solver.stats()
