@@ -109,7 +109,7 @@ def build_detector(col, obstacles, arcs):
     scale = float(col.EI_scale / col.beam.length)
     nlp = {"x": z, "p": p, "f": col.energy(z, p) / scale, "g": g}
     opts = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-12,
-            "ipopt.max_iter": 1000, "ipopt.mu_strategy": "adaptive"}
+            "ipopt.max_iter": 1000, "ipopt.mu_strategy": "adaptive", "ipopt.bound_relax_factor": 0.0}
     solver = ca.nlpsol("contact_detect", "ipopt", nlp, opts)
     cache[key] = (solver, scale)
     return cache[key]

@@ -30,7 +30,7 @@ __all__ = ["ChainContactEquilibrium", "chain_contact_equilibrium"]
 @dataclass
 class ChainContactEquilibrium:
     """A chain equilibrium against obstacles: ``phi`` (n,), ``tip`` (3,), ``contacts``, ``success``,
-    ``status``, ``message``, ``energy`` (N·mm)."""
+    ``status``, ``message``, ``energy`` (N·mm), ``penetration`` (the largest of the links, mm)."""
 
     phi: np.ndarray
     tip: np.ndarray
@@ -39,6 +39,7 @@ class ChainContactEquilibrium:
     message: str
     energy: float
     contacts: list = field(default_factory=list)
+    penetration: float = 0.0
 
     @property
     def tip_position(self) -> np.ndarray:
@@ -82,7 +83,7 @@ def _build(model, obstacles):
     scale = float(np.max(model.stiffness))
     nlp = {"x": phi, "p": w, "f": V / scale, "g": ca.vertcat(*g)}
     opts = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-12,
-            "ipopt.max_iter": 2000}
+            "ipopt.max_iter": 2000, "ipopt.bound_relax_factor": 0.0}
     where = ca.Function("contact_where", [phi], [ca.vertcat(*t)])
     return ca.nlpsol("chain_contact", "ipopt", nlp, opts), where, scale
 
@@ -136,15 +137,24 @@ def chain_contact_equilibrium(model, wrench, obstacles, guess=None, active_tol: 
         q = pts[i] + t[k] * (pts[i + 1] - pts[i])
         n = obstacles[o].normal(q[None, :])[0]
         contacts.append(Contact(o, float(starts[i] + t[k] * L), lk * n, q, "point", obstacles[o]))
-    ok = bool(stats["success"]) and all(c.magnitude >= 0 for c in contacts)
+    pen = _penetration(model, obstacles, phi)
+    ok = bool(stats["success"]) and pen <= 1e-9
     status = Status.SUCCESS if ok else Status.INFEASIBLE
+    msg = str(stats["return_status"]) + ("" if pen <= 1e-9 else f"; a link penetrates by {pen:.3g} mm")
     energy = float(model.function("energy")(phi, w, model.parameters))
-    return ChainContactEquilibrium(phi, model.tip(phi), ok, status, str(stats["return_status"]), energy,
-                                   sorted(contacts, key=lambda c: c.s))
+    return ChainContactEquilibrium(phi, model.tip(phi), ok, status, msg, energy,
+                                   sorted(contacts, key=lambda c: c.s), pen)
+
+
+def _penetration(model, obstacles, phi) -> float:
+    """max(0, −gap) over the links and obstacles (mm)."""
+    pts = model.joints(phi)
+    gaps = [float(_segment_gap(o, ca.DM(pts[i]), ca.DM(pts[i + 1]))[0]) for o in obstacles for i, _ in _segments(model)]
+    return max(0.0, -min(gaps, default=0.0))
 
 
 def _check_clear(model, obstacles, phi) -> None:
-    pts = model.joints(phi)
+    pts = model.joints(phi)  # the unloaded pose
     for j, o in enumerate(obstacles):
         for i, _ in _segments(model):
             g, _t = _segment_gap(o, ca.DM(pts[i]), ca.DM(pts[i + 1]))
