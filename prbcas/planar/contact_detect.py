@@ -38,8 +38,11 @@ class ContactGuess:
 
     @property
     def line(self) -> bool:
-        """A run longer than :data:`LINE_RUN` check arcs (the member lying along the obstacle)."""
-        return self.arcs.size > LINE_RUN
+        """The run's core (its arcs with at least 1e-3 of its largest force) spans more than :data:`LINE_RUN`
+        check arcs: the member lies along the obstacle (a point contact's multipliers spread over one
+        or two arcs each side of the contact, with a tail of tiny ones)."""
+        core = np.flatnonzero(self.forces >= 1e-3 * self.forces.max())
+        return core[-1] - core[0] + 1 > LINE_RUN
 
     @property
     def s(self) -> float:

@@ -152,3 +152,29 @@ def test_tip_contact_inside_a_lumen_matches_shooting(beam, fy):
                                      [sol.moment([0.0])[0], c.magnitude, np.arctan2(c.force[1], c.force[0])])
     assert c.kind == "tip"
     _check_contact(sol, S, f_ref, tip_ref, lumen)
+
+
+def shoot_span_wall(wrench, y_wall, guess):
+    """(s_c, force, tip) of a contact in the span with the wall y = y_wall below: unknowns (m(0), s_c, λ),
+    conditions y(s_c) = y_wall, θ(s_c) = 0 (tangent to the wall), m(S) = m_tip; the force (0, λ)."""
+    F, m_tip = np.asarray(wrench[:2], dtype=float), wrench[2]
+
+    def eqs(u):
+        m0, s_c, lam = u
+        a, b = _integrate(m0, F, np.array([0.0, lam]), s_c)
+        return [a[3] - y_wall, a[0], b[1] - m_tip]
+
+    u, info, ier, msg = fsolve(eqs, guess, xtol=1e-13, full_output=True)
+    assert ier == 1 and np.max(np.abs(eqs(u))) < 1e-10, msg
+    _, b = _integrate(u[0], F, np.array([0.0, u[2]]), u[1])
+    return u[1], np.array([0.0, u[2]]), np.array([b[2], b[3], b[0]])
+
+
+def test_span_contact_on_a_wall_matches_shooting(beam):
+    """A tip moment curls the member back up after it touches the wall below: a point of tangency in the span."""
+    w, wall = [0.0, -0.05, 1.0], Wall([0.0, -1.0], [0.0, 1.0])
+    sol = prbcas.solve_beam(beam, w, obstacles=[wall])
+    c = sol.contacts[0]
+    s_ref, f_ref, tip_ref = shoot_span_wall(w, -1.0, [sol.moment([0.0])[0], c.s, c.force[1]])
+    assert c.kind == "point" and 0 < c.s < S
+    _check_contact(sol, s_ref, f_ref, tip_ref, wall)
