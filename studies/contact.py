@@ -89,16 +89,17 @@ def chain_pose(model, sol) -> np.ndarray:
 
 
 def solve_all(beam, F, models, progress):
-    """Continuum and chain solutions per load, the loads in increasing order, each continuum solve from
-    the previous one and each chain from its joints on the continuum shape (the same branch):
-    (continuum list, {dof: chain list})."""
+    """Continuum and chain solutions per load, the loads in increasing order, each solve from the previous
+    load's solution (the first chain from its joints on the continuum shape): both follow the load path.
+    Returns (continuum list, {dof: chain list})."""
     obst = obstacles()
     cont, chains = [], {n: [] for n in models}
     for fy in C.progress_iter(F, progress, "contact loads", total=len(F)):
         prev = cont[-1] if cont and cont[-1].success else None
         cont.append(prbcas.solve_beam(beam, [0.0, float(fy), 0.0], obstacles=obst, guess=prev))
         for n, m in models.items():
-            start = chain_pose(m, cont[-1]) if cont[-1].success else None
+            done = chains[n]
+            start = done[-1].phi if done and done[-1].success else chain_pose(m, cont[-1]) if cont[-1].success else None
             chains[n].append(chain_contact_equilibrium(m, [0.0, float(fy), 0.0], obst, guess=start))
     return cont, chains
 
