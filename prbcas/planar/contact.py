@@ -29,7 +29,7 @@ from scipy.optimize import root
 from ..core.status import Status
 from ..obstacles import Point, Wall, check_obstacles
 from .collocation import discretise
-from .contact_detect import detect
+from .contact_detect import ContactGuess, detect
 from .contact_newton import equilibrium_near
 from .solution import BeamSolution
 from .solve import solve_beam as _solve_beam
@@ -187,7 +187,10 @@ def solve_contact(beam, wrench, obstacles, mesh=None, options=None, point_loads=
     """Solve the elastica under ``wrench`` (and loads along the member) against ``obstacles``: see the module notes.
 
     ``guess`` (a solution of the same member, e.g. the previous load of a sweep) is where the
-    constrained minimisation starts (default: the unloaded shape), so a sweep follows one branch.
+    constrained minimisation starts (default: the unloaded shape), so a sweep follows one branch. A
+    successful :class:`ContactSolution` with point contacts only is first tried as the active set
+    itself (its contacts refined directly, without the minimisation); if that does not give a
+    complementary solution, the minimisation runs.
 
     Returns
     -------
@@ -198,21 +201,41 @@ def solve_contact(beam, wrench, obstacles, mesh=None, options=None, point_loads=
     obstacles = check_obstacles(obstacles)
     check_clear(beam, obstacles, mesh)
     base = _solve_beam(beam, wrench, mesh, options=options, point_loads=point_loads, distributed=distributed)
-    w = np.asarray(base.wrench, dtype=float)
-    col, p = base.collocation, (base.wrench if base.parameters is None else base.parameters)
+    col = base.collocation
+    ctx = (beam, obstacles, base, mesh, options, point_loads, distributed, tol)
     z0 = col.z_unloaded if guess is None else guess.shape(col.node_s[1:])[:, 2]
+    if (isinstance(guess, ContactSolution) and guess.success and guess.contacts
+            and all(c.kind != "line" for c in guess.contacts)):
+        warm = [ContactGuess(c.obstacle, np.array([c.s]), np.array([c.magnitude]), c.kind == "tip")
+                for c in guess.contacts]
+        out = _refined(ctx, z0, warm, guess)
+        if out.success:
+            return out
+    p = base.wrench if base.parameters is None else base.parameters
     z, guesses, ok, why = detect(col, p, obstacles, z0)
     if not ok:
         return _finish(base, [], obstacles, point_loads, False, Status.INFEASIBLE,
                        f"the constrained energy minimisation failed ({why})", tol)
+    if not guesses:  # untouched: the solve without obstacles itself
+        return _finish(base, [], obstacles, point_loads, True, base.status, base.message, tol)
+    near = BeamSolution(col, base.wrench, z, True, Status.SUCCESS, 0, "ipopt", why, parameters=base.parameters)
+    return _refined(ctx, z, guesses, near)
+
+
+def _refined(ctx, z, guesses, near) -> ContactSolution:
+    """The contacts of ``guesses`` solved exactly (point contacts) or kept discrete (line contacts), from
+    the shape z on the base collocation and the solution ``near``; pulling contacts released."""
+    beam, obstacles, base, mesh, options, point_loads, distributed, tol = ctx
+    col = base.collocation
     lines = [g for g in guesses if g.line]
     fixed = []
     for g in lines:  # a line contact: the discrete forces at its check arcs
         pts = col.shape(z, g.arcs)[0]
         normals = obstacles[g.obstacle].normal(pts)
         fixed += [(float(s), lam * n) for s, lam, n in zip(g.arcs, g.forces, normals)]
-    prob = _Problem(beam, w, obstacles, fixed, mesh, options, point_loads, distributed)
-    prob.near = BeamSolution(col, w, z, True, Status.SUCCESS, 0, "ipopt", why, parameters=base.parameters)
+    prob = _Problem(beam, np.asarray(base.wrench, dtype=float), obstacles, fixed, mesh, options, point_loads,
+                    distributed)
+    prob.near = near
     points = [g for g in guesses if not g.line]
     shape_at = lambda s: col.shape(z, [s])[0, 0]  # noqa: E731
     for _round in range(4):
@@ -244,12 +267,12 @@ ROOT_TOL = 1e-11
 
 
 def _root(prob, u0, plan, restarts: int = 2):
-    """scipy's hybrid Powell method on the contact conditions, restarted (a fresh Jacobian) while above 1e-13."""
+    """scipy's hybrid Powell method on the contact conditions, restarted (a fresh Jacobian) while above ROOT_TOL/10."""
     x = u0
     for _ in range(1 + restarts):
         out = root(prob.residual, x, args=(plan,), method="hybr", options={"xtol": 1e-14})
         x = out.x
-        if np.max(np.abs(out.fun)) <= 1e-13:
+        if np.max(np.abs(out.fun)) <= 0.1 * ROOT_TOL:
             break
     return x
 
