@@ -34,15 +34,16 @@ try:  # the command's first 2 s go here: an interrupt is one line and exit 130, 
     from .io.export import export_model, read_model, write_model
     from .io.mjcf import to_mjcf
     from .io.urdf import to_urdf
+    from .obstacles import Circle, Point, Wall  # also makes prbcas.obstacles the module
     from .planar import BatchSolution, Beam, BeamSolution, Mesh
     from .planar.chain import Equilibrium, PRBModel, SingularConfigurationError, UnobservableWrenchWarning
     from .planar.config import load_config
+    from .planar.contact_solve import solve_beam, solve_beams  # obstacles=: prbcas.planar.contact
     from .planar.fit import CoupledOptions, FitError, FitWarning, chen_3r, fit_prb, fit_prb_coupled, howell_1r, su_3r
     from .planar.loads import LoadSet, gravity_load
     from .planar.mesh_choice import coarsest_mesh
     from .planar.metrics import evaluate
     from .planar.modes import modes
-    from .planar.solve import solve_beam, solve_beams
 except KeyboardInterrupt:
     if _os.path.basename(_sys.argv[0] if _sys.argv else "") in ("prbcas", "prbcas.exe"):
         print("prbcas: interrupted while starting; nothing was written", file=_sys.stderr)
@@ -61,7 +62,7 @@ __all__ = [
     "Status", "ContinuumOptions", "NewtonOptions", "IpoptOptions", "ChainOptions", "FitError", "FitWarning",
     "estimate_wrench_from_shape", "estimate_wrench_from_tip", "observability", "spatial",
     "SingularConfigurationError", "UnobservableWrenchWarning", "coarsest_mesh", "CoupledOptions", "RodOptions",
-    "RodNewtonOptions", "modes", "gravity_load",
+    "RodNewtonOptions", "modes", "gravity_load", "obstacles", "Point", "Wall", "Circle",
 ]
 
 

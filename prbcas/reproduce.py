@@ -37,6 +37,7 @@ STUDIES = {
     "dynamics": "dynamics.py",
     "loads": "loads_along.py",  # loads along the member: gravity, a contact-like force (issue 26)
     "conventions": "conventions.py",  # the conventions figure of docs/guide.md
+    "contact": "contact.py",  # a catheter against a vessel wall and a plaque (issue 27)
     "report-checks": "report_checks.py",  # the side computations studies/REPORT.md quotes
 }
 #: Studies that need an optional extra: skipped with a one-line notice where it is not installed.
