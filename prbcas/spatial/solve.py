@@ -48,7 +48,8 @@ def _check_rod(rod) -> Rod:
 
 
 def solve_rod(rod: Rod, wrench, mesh: Mesh | None = None, solver: str = "ipopt", guess=None,
-              options: RodOptions | None = None, *, point_loads=None, distributed=None) -> RodSolution:
+              options: RodOptions | None = None, *, point_loads=None, distributed=None,
+              obstacles=None) -> RodSolution:
     """Solve the spatial rod under one dead tip wrench, and loads along it.
 
     Parameters
@@ -72,6 +73,8 @@ def solve_rod(rod: Rod, wrench, mesh: Mesh | None = None, solver: str = "ipopt",
         callable or an expression string, as EI and κ0), finite on [0, S]. With loads along the rod
         the equations are those of :mod:`prbcas.spatial.collocation_loads` (a mesh knot at every load
         arc); without them, today's tip-wrench equations, unchanged.
+    obstacles : None
+        Refused with a ValueError: contact with obstacles is planar only (docs/contact.md).
 
     Returns
     -------
@@ -79,6 +82,9 @@ def solve_rod(rod: Rod, wrench, mesh: Mesh | None = None, solver: str = "ipopt",
         ``status`` a :class:`prbcas.core.status.Status`, the detail in ``message``; the loads along the rod
         in ``point_loads`` and ``distributed`` (``parameters`` their vector).
     """
+    if obstacles is not None:  # docs/contact.md, Limits
+        raise ValueError("obstacles: contact is planar only in this release (prbcas.solve_beam(beam, ..., "
+                         "obstacles=...)); a Kirchhoff rod's contact needs the gap of a space curve to surfaces")
     _check_rod(rod)
     w = check_wrench(wrench)
     check_solver(solver)

@@ -52,3 +52,20 @@ def test_obstacles_must_be_obstacles_and_the_member_planar():
         prbcas.solve_beam(rod, [0.0, 0.01, 0.0], obstacles=[Wall([0.0, 5.0], [0.0, -1.0])])
     with pytest.raises(ValueError, match="guess must be a prbcas.BeamSolution"):
         prbcas.solve_beam(beam, [0.0, 0.01, 0.0], guess=np.zeros(80), obstacles=[Wall([0.0, 5.0], [0.0, -1.0])])
+
+
+def test_chain_equilibrium_takes_obstacles_and_spatial_rod_refuses_them():
+    from prbcas.planar.chain.contact import chain_contact_equilibrium
+    from prbcas.spatial import Rod, solve_rod
+
+    beam = prbcas.Beam.catheter()
+    model = prbcas.fit_prb(beam, prbcas.LoadSet.polar(f=(0, 0.004, 3), psi=(0, 6.28, 5), m=0.0), 3)
+    wall = [Wall((0.0, -2.0), (0.0, 1.0))]
+    w = [0.0, -0.02, 0.0]
+    via_model = model.equilibrium(w, obstacles=wall)
+    direct = chain_contact_equilibrium(model, w, wall)
+    assert via_model.success and np.array_equal(via_model.phi, direct.phi) and via_model.contacts
+    with pytest.raises(ValueError, match="not combined"):
+        model.equilibrium(w, obstacles=wall, distributed=(0.0, -1e-4))
+    with pytest.raises(ValueError, match="planar only"):
+        solve_rod(Rod.from_beam(beam, GJ=10.0), [0, 0, 0, 0, 0, 0], obstacles=wall)

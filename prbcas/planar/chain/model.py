@@ -185,7 +185,7 @@ class PRBModel(TipStatics):
         return out[0] if single else out
 
     def equilibrium(self, wrench, guess=None, options: ChainOptions | None = None,
-                    branch: str = "history", *, point_loads=None, distributed=None) -> Equilibrium:
+                    branch: str = "history", *, point_loads=None, distributed=None, obstacles=None) -> Equilibrium:
         """Deflected joint angles under tip wrench(es): K(φ − φ0) = J(φ)ᵀw, stable, on a branch rule.
 
         Which equilibrium (:mod:`prbcas.planar.chain.equilibrium` states the rules precisely):
@@ -219,11 +219,23 @@ class PRBModel(TipStatics):
             Point wrenches at arcs 0 < s <= S (one wrench: tuples; several: ``LoadSet``'s mapping form).
         distributed : pair (qx, qy), or (N, 2) array, optional
             Distributed force (N/mm), numbers or profiles of s.
+        obstacles : sequence of prbcas.Point / Wall / Circle, optional
+            Rigid frictionless obstacles the links (as segments) keep clear of, for one tip wrench: the
+            result is then a :class:`prbcas.planar.chain.contact.ChainContactEquilibrium` with ``contacts``
+            (:func:`prbcas.planar.chain.contact.chain_contact_equilibrium`, docs/contact.md); not combined
+            with loads along the member or a branch rule.
 
         Returns
         -------
         Equilibrium
         """
+        if obstacles is not None:
+            if point_loads is not None or distributed is not None or branch != "history":
+                raise ValueError("obstacles are not combined with point_loads, distributed or branch= on a chain; "
+                                 "give the tip wrench and the obstacles alone")
+            from .contact import chain_contact_equilibrium  # the contact module imports this one
+
+            return chain_contact_equilibrium(self, wrench, obstacles, guess)
         return solve_equilibrium(self, wrench, guess, options or ChainOptions(), branch, point_loads, distributed)
 
     # -- serialisation -----------------------------------------------------------------------------
