@@ -1,0 +1,166 @@
+"""Levenberg-Marquardt over the contact unknowns, from several starts along the member.
+
+The whitened residual |r(θ)|² of :class:`.contact_problem.ContactProblem` is not convex in the
+contact arcs (a force at one arc and a different force at another bend the proximal member alike),
+so the fit starts from several arcs: every k-subset of :data:`START_FRACTIONS`·S. For each, the
+forces (and a free tip wrench) come from the linear least-squares fit at the unloaded member (one
+Gauss-Newton step from zero force, where the Jacobian in the forces is well defined and the one in
+the arcs vanishes); the :data:`REFINED` starts of lowest residual are then refined by
+Levenberg-Marquardt in natural scales (S for arcs, EI/S² for forces, EI/S for a moment), each trial
+step projected onto the feasible arcs (:meth:`ContactProblem.clip`) and accepted when the shape
+solves stably and the residual does not grow. The best refined fit is the estimate.
+
+The covariance is the Gauss-Newton normal matrix's inverse at the optimum, C = σ̂²(JᵀJ)⁻¹, with
+σ̂ = 1 when the noise is given (the residual is whitened by it) and σ̂² = |r|²/(m − n) otherwise:
+the Cramér-Rao bound of the estimate, including the uncertainty of the arcs in that of the forces
+(marginal variances). The normal matrix is inverted in natural scales by the SVD; a direction with
+a singular value below RCOND times the largest carries no information and makes the components it
+touches unresolved (infinite variance).
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..core.status import Status
+from .result import RCOND
+
+#: Start arcs, as fractions of S: every k-subset of these.
+START_FRACTIONS = (0.1, 0.3, 0.5, 0.7, 0.9)
+#: How many of the starts are refined by Levenberg-Marquardt.
+REFINED = 3
+#: Converged when the step is below XTOL in natural scales, or the residual stops falling by RTOL.
+XTOL, RTOL, MAX_ITER = 1e-9, 1e-10, 100
+
+
+@dataclass
+class ContactFit:
+    theta: np.ndarray
+    state: object
+    r: np.ndarray
+    J: np.ndarray
+    feet: object
+    code: Status
+    message: str
+    iterations: int
+
+    @property
+    def cost(self) -> float:
+        return float(self.r @ self.r) if self.r.size else np.inf
+
+
+def levenberg_marquardt(problem, theta0, state=None, feet=None, max_iter: int = MAX_ITER) -> ContactFit:
+    """Minimise |r(θ)|² from θ0 (see the module notes)."""
+    theta = problem.clip(theta0)
+    state = problem.solve(theta, state)
+    if not state.success:
+        return ContactFit(theta, None, np.zeros(0), np.zeros((0, theta.size)), None, Status.SOLVER_ERROR,
+                          "the starting shape did not solve", 0)
+    r, J, feet = problem.linearise(state, feet)
+    cost, lam, D = float(r @ r), 1e-3, problem.scales
+    for it in range(1, max_iter + 1):
+        Js = J * D[None, :]
+        A, g = Js.T @ Js, Js.T @ r
+        accepted = False
+        for _ in range(30):
+            M = A + lam * np.diag(np.maximum(np.diag(A), 1e-12 * max(np.trace(A), 1e-300)))
+            try:
+                step = np.linalg.solve(M, g)
+            except np.linalg.LinAlgError:
+                lam *= 10.0
+                continue
+            trial_theta = problem.clip(theta + step * D)
+            trial = problem.solve(trial_theta, state)
+            if trial.success:
+                r_t, _, feet_t = problem.linearise(trial, feet, derivatives=False)  # values first: cheaper
+                cost_t = float(r_t @ r_t)
+                if cost_t <= cost * (1 + 1e-13) + 1e-300:
+                    r_t, J_t, feet_t = problem.linearise(trial, feet_t)
+                    accepted = True
+                    break
+            lam *= 4.0
+        if not accepted:
+            size = float(np.max(np.abs(step)))
+            code = Status.SUCCESS if size <= 1e-6 or lam > 1e8 else Status.RESIDUAL_TOO_LARGE
+            return ContactFit(theta, state, r, J, feet, code, f"stopped after {it - 1} iterations: no step "
+                              f"lowered the residual (last step {size:.2g} in natural scales)", it - 1)
+        moved = float(np.max(np.abs((trial_theta - theta) / D)))
+        drop = cost - cost_t
+        theta, state, r, J, feet, cost = trial_theta, trial, r_t, J_t, feet_t, cost_t
+        lam = max(lam / 3.0, 1e-12)
+        if moved <= XTOL or drop <= RTOL * max(cost, 1e-300):
+            return ContactFit(theta, state, r, J, feet, Status.SUCCESS,
+                              f"converged in {it} Levenberg-Marquardt iterations", it)
+    return ContactFit(theta, state, r, J, feet, Status.MAX_ITERATIONS, f"max_iter ({max_iter}) reached", max_iter)
+
+
+def starts(problem) -> list:
+    """The starting θ of every k-subset of START_FRACTIONS·S, forces by the linear fit at the unloaded member."""
+    k, S = problem.k, problem.const[0]
+    out = []
+    subsets = itertools.combinations(START_FRACTIONS, k) if k else [()]
+    for sub in subsets:
+        theta = np.zeros(problem.size)
+        theta[:k] = np.array(sub) * S
+        state = problem.solve(theta)
+        if not state.success:
+            continue
+        r, J, _ = problem.linearise(state)
+        D = problem.scales[k:]
+        Js = J[:, k:] * D[None, :]
+        step = np.linalg.lstsq(Js, r, rcond=None)[0] * D if Js.shape[1] else np.zeros(0)
+        theta[k:] += step
+        out.append(theta)
+    return out
+
+
+def fit_contacts(problem) -> ContactFit:
+    """The best of the refined starts (module notes)."""
+    if problem.size == 0:  # nothing to estimate: the residual of the known loads
+        state = problem.solve(np.zeros(0))
+        if not state.success:
+            return ContactFit(np.zeros(0), None, np.zeros(0), np.zeros((0, 0)), None, Status.SOLVER_ERROR,
+                              "the shape under the known loads did not solve", 0)
+        r, J, feet = problem.linearise(state)
+        return ContactFit(np.zeros(0), state, r, J, feet, Status.SUCCESS, "no unknowns: the known loads' residual", 0)
+    ranked = []
+    for theta in starts(problem):
+        st = problem.solve(problem.clip(theta))
+        if st.success:
+            r, _, _ = problem.linearise(st, derivatives=False)
+            ranked.append((float(r @ r), theta))
+    ranked.sort(key=lambda t: t[0])
+    best, total = None, 0
+    for _, theta in ranked[:REFINED]:
+        fit = levenberg_marquardt(problem, theta)
+        total += fit.iterations
+        if fit.state is not None and (best is None or fit.cost < best.cost):
+            best = fit
+        if problem.obs.noise_given and best is not None and best.cost <= best.r.size:
+            break  # a residual the noise explains (χ² below its mean plus the unknowns): no better start needed
+    if best is None:
+        return ContactFit(np.zeros(problem.size), None, np.zeros(0), np.zeros((0, problem.size)), None,
+                          Status.SOLVER_ERROR, "no start solved", total)
+    best.iterations = total
+    return best
+
+
+def covariance(J: np.ndarray, scales: np.ndarray, sigma2: float) -> np.ndarray:
+    """σ̂²(JᵀJ)⁻¹ in natural scales by the SVD; inf/NaN where a direction carries no information."""
+    n = scales.size
+    if n == 0:
+        return np.zeros((0, 0))
+    JD = np.vstack([J * scales[None, :], np.zeros((max(0, n - J.shape[0]), n))])
+    _, sv, Vt = np.linalg.svd(JD, full_matrices=False)
+    keep = sv > RCOND * max(sv[0], np.finfo(float).tiny)
+    V = Vt.T
+    inv = np.where(keep, 1.0 / np.where(keep, sv, 1.0), 0.0)
+    cov = (V * inv**2) @ V.T * np.outer(scales, scales) * sigma2
+    bad = (V[:, ~keep] ** 2).sum(axis=1) >= 0.1
+    cov[bad, :] = np.nan
+    cov[:, bad] = np.nan
+    cov[bad, bad] = np.inf
+    return cov
