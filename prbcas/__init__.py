@@ -26,6 +26,7 @@ from .core.executors import DaskExecutor, ProcessExecutor, SerialExecutor
 from .core.options import ChainOptions, ContinuumOptions, IpoptOptions, NewtonOptions, RodNewtonOptions, RodOptions
 from .core.status import Status
 from .estimation import estimate_wrench_from_shape, estimate_wrench_from_tip, observability
+from .estimation.contact_forces import ContactEstimate, estimate_contact_forces
 from .io.config_reader import ConfigError
 from .io.export import export_model, read_model, write_model
 from .io.mjcf import to_mjcf
@@ -52,7 +53,7 @@ __all__ = [
     "Status", "ContinuumOptions", "NewtonOptions", "IpoptOptions", "ChainOptions", "FitError", "FitWarning",
     "estimate_wrench_from_shape", "estimate_wrench_from_tip", "observability", "spatial",
     "SingularConfigurationError", "UnobservableWrenchWarning", "coarsest_mesh", "CoupledOptions", "RodOptions",
-    "RodNewtonOptions", "modes", "gravity_load",
+    "RodNewtonOptions", "modes", "gravity_load", "estimate_contact_forces", "ContactEstimate",
 ]
 
 

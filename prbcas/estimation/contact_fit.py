@@ -47,9 +47,19 @@ class ContactFit:
     message: str
     iterations: int
 
+    prior_cost: float = 0.0
+
     @property
     def cost(self) -> float:
-        return float(self.r @ self.r) if self.r.size else np.inf
+        """|r|² of the data plus the prior's term (MAP fits)."""
+        return float(self.r @ self.r) + self.prior_cost if self.r.size else np.inf
+
+
+def _objective(problem, theta, r, J=None):
+    """(cost, stacked r, stacked J) with the prior's rows of a MAP fit."""
+    pr, pJ = problem.prior_rows(theta)
+    rr = np.concatenate([r, pr])
+    return float(rr @ rr), rr, (None if J is None else np.vstack([J, pJ]))
 
 
 def levenberg_marquardt(problem, theta0, state=None, feet=None, max_iter: int = MAX_ITER) -> ContactFit:
@@ -60,10 +70,11 @@ def levenberg_marquardt(problem, theta0, state=None, feet=None, max_iter: int = 
         return ContactFit(theta, None, np.zeros(0), np.zeros((0, theta.size)), None, Status.SOLVER_ERROR,
                           "the starting shape did not solve", 0)
     r, J, feet = problem.linearise(state, feet)
-    cost, lam, D = float(r @ r), 1e-3, problem.scales
+    cost, rr, JJ = _objective(problem, theta, r, J)
+    lam, D = 1e-3, problem.scales
     for it in range(1, max_iter + 1):
-        Js = J * D[None, :]
-        A, g = Js.T @ Js, Js.T @ r
+        Js = JJ * D[None, :]
+        A, g = Js.T @ Js, Js.T @ rr
         accepted = False
         for _ in range(30):
             M = A + lam * np.diag(np.maximum(np.diag(A), 1e-12 * max(np.trace(A), 1e-300)))
@@ -76,25 +87,31 @@ def levenberg_marquardt(problem, theta0, state=None, feet=None, max_iter: int = 
             trial = problem.solve(trial_theta, state)
             if trial.success:
                 r_t, _, feet_t = problem.linearise(trial, feet, derivatives=False)  # values first: cheaper
-                cost_t = float(r_t @ r_t)
+                cost_t = _objective(problem, trial_theta, r_t)[0]
                 if cost_t <= cost * (1 + 1e-13) + 1e-300:
                     r_t, J_t, feet_t = problem.linearise(trial, feet_t)
+                    cost_t, rr_t, JJ_t = _objective(problem, trial_theta, r_t, J_t)
                     accepted = True
                     break
             lam *= 4.0
         if not accepted:
             size = float(np.max(np.abs(step)))
             code = Status.SUCCESS if size <= 1e-6 or lam > 1e8 else Status.RESIDUAL_TOO_LARGE
-            return ContactFit(theta, state, r, J, feet, code, f"stopped after {it - 1} iterations: no step "
-                              f"lowered the residual (last step {size:.2g} in natural scales)", it - 1)
+            return _done(problem, theta, state, r, J, feet, code, f"stopped after {it - 1} iterations: no step "
+                         f"lowered the residual (last step {size:.2g} in natural scales)", it - 1)
         moved = float(np.max(np.abs((trial_theta - theta) / D)))
         drop = cost - cost_t
-        theta, state, r, J, feet, cost = trial_theta, trial, r_t, J_t, feet_t, cost_t
+        theta, state, r, J, feet, cost, rr, JJ = trial_theta, trial, r_t, J_t, feet_t, cost_t, rr_t, JJ_t
         lam = max(lam / 3.0, 1e-12)
         if moved <= XTOL or drop <= RTOL * max(cost, 1e-300):
-            return ContactFit(theta, state, r, J, feet, Status.SUCCESS,
-                              f"converged in {it} Levenberg-Marquardt iterations", it)
-    return ContactFit(theta, state, r, J, feet, Status.MAX_ITERATIONS, f"max_iter ({max_iter}) reached", max_iter)
+            return _done(problem, theta, state, r, J, feet, Status.SUCCESS,
+                         f"converged in {it} Levenberg-Marquardt iterations", it)
+    return _done(problem, theta, state, r, J, feet, Status.MAX_ITERATIONS, f"max_iter ({max_iter}) reached", max_iter)
+
+
+def _done(problem, theta, state, r, J, feet, code, message, iterations) -> ContactFit:
+    pr = problem.prior_rows(theta)[0]
+    return ContactFit(theta, state, r, J, feet, code, message, iterations, float(pr @ pr))
 
 
 def starts(problem) -> list:
@@ -148,11 +165,15 @@ def fit_contacts(problem) -> ContactFit:
     return best
 
 
-def covariance(J: np.ndarray, scales: np.ndarray, sigma2: float) -> np.ndarray:
-    """σ̂²(JᵀJ)⁻¹ in natural scales by the SVD; inf/NaN where a direction carries no information."""
+def covariance(J: np.ndarray, scales: np.ndarray, sigma2: float, prior_std=None) -> np.ndarray:
+    """σ̂²(JᵀJ)⁻¹, or the posterior (JᵀJ/σ̂² + diag(τ)⁻²)⁻¹ with a prior, in natural scales by the SVD;
+    inf/NaN where a direction carries no information."""
     n = scales.size
     if n == 0:
         return np.zeros((0, 0))
+    if prior_std is not None:
+        J = np.vstack([J / np.sqrt(sigma2), np.diag(1.0 / np.asarray(prior_std, float))])
+        sigma2 = 1.0
     JD = np.vstack([J * scales[None, :], np.zeros((max(0, n - J.shape[0]), n))])
     _, sv, Vt = np.linalg.svd(JD, full_matrices=False)
     keep = sv > RCOND * max(sv[0], np.finfo(float).tiny)

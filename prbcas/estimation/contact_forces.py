@@ -7,14 +7,15 @@ not) and/or curvatures, by weighted least squares on the planar elastica
 (:mod:`.contact_model`, :mod:`.contact_problem`, :mod:`.contact_fit`). ``contacts="auto"`` chooses k
 by a stated criterion (:func:`choose_contacts`).
 
-Honest estimates (the rule of :mod:`.prior`, first form): every unknown is estimated, none is held,
-and the covariance is the full Cramér-Rao bound at the estimate, so the marginal variance of a force
-includes the uncertainty of its arc. A component is reported resolved (``observable``) when its
-standard deviation is at most :data:`.prior.RESOLVED_FRACTION` of its range: S/√12 for an arc (the
-spread of an arc uniform on the member) and the load range for a force or a tip component
-(π²/4·EI/S², π²/4·EI/S by default, or ``load_range``). A contact whose arc the data cannot resolve
-(a tiny force, markers only proximal to it) is then reported as such, with the (large) variance of
-its arc in its forces' variances.
+Honest estimates (the rule of :mod:`.prior`): every unknown is estimated, none is held. Each unknown
+has a range τ: S/√12 for an arc (the spread of an arc uniform on the member), the load range for a
+force or tip component (π²/4·EI/S², π²/4·EI/S by default, or ``load_range``). The maximum-likelihood
+estimate is kept when the data resolve every unknown, i.e. its standard deviation from the full
+Cramér-Rao bound σ̂²(JᵀJ)⁻¹ (a marginal: a force's includes the uncertainty of its arc) is at most
+:data:`.prior.RESOLVED_FRACTION`·τ. Otherwise the estimate is the MAP one with an explicit Gaussian
+prior (arcs N(S/2, τ²), forces and tip N(0, τ²)), its covariance the posterior one, and the result
+says so (``.prior``); ``observable`` then marks what the data resolve at the posterior. A contact
+whose arc the data cannot resolve (a tiny force, markers only proximal to it) is reported as such.
 """
 
 from __future__ import annotations
@@ -61,6 +62,8 @@ class ContactEstimate:
         |r|² (whitened) and m − n.
     criterion : str
         How k was chosen (``contacts="auto"``), or "given".
+    prior : dict or None
+        The Gaussian prior of a MAP estimate (module notes), None for maximum likelihood.
     """
 
     arc: np.ndarray
@@ -80,6 +83,7 @@ class ContactEstimate:
     message: str = ""
     method: str = "continuum"
     candidates: dict = field(default_factory=dict)
+    prior: dict | None = None
 
     @property
     def contacts(self) -> int:
@@ -134,9 +138,11 @@ def estimate_contact_forces(beam, points=None, s=None, sigma=None, *, curvatures
 
 
 def _estimate(beam, obs, k, tip_free, tip_known, q, R) -> ContactEstimate:
+    """The estimate by the rule of the module notes: maximum likelihood, or MAP when it leaves one unresolved."""
     problem = ContactProblem(beam, obs, k, tip_free, tip_known, q)
-    fit = fit_contacts(problem)
     n = problem.size
+    ranges = np.r_[np.full(k, beam.length / np.sqrt(12.0)), np.tile(R[:2], k), R if tip_free else []]
+    fit = fit_contacts(problem)
     if fit.state is None:
         nan = np.full((n, n), np.nan)
         return ContactEstimate(np.full(k, np.nan), np.full((k, 2), np.nan), np.asarray(tip_known, float), nan,
@@ -144,26 +150,46 @@ def _estimate(beam, obs, k, tip_free, tip_known, q, R) -> ContactEstimate:
                                message=fit.message)
     m = fit.r.size
     dof = m - n
-    chi2 = fit.cost
     sigma_hat = None
-    s2 = 1.0
     if not obs.noise_given:
-        sigma_hat = float(np.sqrt(chi2 / dof)) if dof > 0 else None
-        s2 = sigma_hat**2 if sigma_hat is not None else np.inf
+        sigma_hat = float(np.sqrt(fit.cost / dof)) if dof > 0 else None
+    s2 = 1.0 if obs.noise_given else (sigma_hat**2 if sigma_hat else np.inf)
     cov = covariance(fit.J, problem.scales, s2)
     std = np.sqrt(np.diag(cov)) if n else np.zeros(0)
-    ranges = np.r_[np.full(k, beam.length / np.sqrt(12.0)), np.tile(R[:2], k), R if tip_free else []]
     observable = np.isfinite(std) & (std <= RESOLVED_FRACTION * ranges)
+    prior, its = None, fit.iterations
+    if n and not observable.all() and np.isfinite(s2):  # MAP with the explicit prior over the ranges
+        mean = np.r_[np.full(k, beam.length / 2), np.zeros(2 * k), np.zeros(3) if tip_free else []]
+        problem.prior, problem.noise = (mean, ranges), np.sqrt(s2)
+        fit_map = fit_contacts(problem)
+        its += fit_map.iterations
+        if fit_map.state is not None:
+            fit = fit_map
+            prior = {"kind": "gaussian", "mean": mean.tolist(), "std": ranges.tolist()}
+            cov = covariance(fit.J, problem.scales, 1.0, ranges)
+            std = np.sqrt(np.diag(cov))
+            observable = np.isfinite(std) & (std <= RESOLVED_FRACTION * ranges)
+            fit.r = fit.r * np.sqrt(s2)  # back to the data's whitening by σ
+    chi2 = float(fit.r @ fit.r)
+    if sigma_hat is not None and prior is not None:
+        sigma_hat = float(np.sqrt(chi2 / dof))
     theta = fit.theta
     tip_w = theta[3 * k:3 * k + 3] if tip_free else np.asarray(tip_known, float)
-    ok = fit.code is Status.SUCCESS
-    msg = fit.message
+    msg = fit.message + _note(theta, k, observable, prior)
+    return ContactEstimate(theta[:k].copy(), theta[k:3 * k].reshape(k, 2).copy(), np.array(tip_w, float), cov, std,
+                           fit.code is Status.SUCCESS, fit.code, observable, float(np.sqrt(chi2 / m)), its,
+                           sigma_hat, chi2, dof, message=msg, prior=prior)
+
+
+def _note(theta, k, observable, prior) -> str:
+    msg = ""
+    if prior is not None:
+        msg += ("; the data alone do not resolve every unknown: MAP estimate with the Gaussian prior of .prior "
+                "(arcs N(S/2, S²/12), forces N(0, load_range²)), posterior covariance")
     if k and not observable[:k].all():
         bad = [f"{theta[j]:.4g} mm" for j in range(k) if not observable[j]]
         msg += f"; the data do not resolve the arc of the contact(s) at {', '.join(bad)} (see std)"
-    return ContactEstimate(theta[:k].copy(), theta[k:3 * k].reshape(k, 2).copy(), np.array(tip_w, float), cov, std,
-                           ok, fit.code, observable, float(np.sqrt(chi2 / m)), fit.iterations, sigma_hat,
-                           chi2, dof, message=msg)
+    return msg
 
 
 def choose_contacts(beam, obs, tip_free, tip_known, q, R) -> ContactEstimate:

@@ -51,6 +51,16 @@ class ContactProblem:
         self.scales = np.r_[np.full(k, S), np.full(2 * k, force), [force, force, EI / S] if tip_free else []]
         self.sig = obs.sigmas()
         self.y = obs.vector()
+        #: The noise level the residual is divided by besides σ (σ̂ of a fit without σ), and the Gaussian
+        #: prior (mean, std) over θ of a MAP fit (None: maximum likelihood).
+        self.noise, self.prior = 1.0, None
+
+    def prior_rows(self, theta):
+        """The prior's whitened residual (μ − θ)/τ and its Jacobian (empty without a prior)."""
+        if self.prior is None:
+            return np.zeros(0), np.zeros((0, self.size))
+        mean, std = self.prior
+        return (mean - theta) / std, np.diag(1.0 / std)
 
     @property
     def size(self) -> int:
@@ -110,7 +120,7 @@ class ContactProblem:
             sg.append(self.sig[2 * mp:])
             if derivatives:
                 Js.append(d[3][:, self.free])
-        sig = np.concatenate(sg)
+        sig = np.concatenate(sg) * self.noise
         J = np.vstack(Js) / sig[:, None] if derivatives else None
         return np.concatenate(rs) / sig, J, feet
 
