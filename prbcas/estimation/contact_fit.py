@@ -5,7 +5,7 @@ contact arcs (a force at one arc and a different force at another bend the proxi
 so the fit starts from several arcs: every k-subset of :data:`START_FRACTIONS`·S. For each, the
 forces (and a free tip wrench) come from the linear least-squares fit at the unloaded member (one
 Gauss-Newton step from zero force, where the Jacobian in the forces is well defined and the one in
-the arcs vanishes); the :data:`REFINED` starts of lowest residual are then refined by
+the arcs vanishes); the starts are then refined, lowest residual first (at most :data:`REFINED`), by
 Levenberg-Marquardt in natural scales (S for arcs, EI/S² for forces, EI/S for a moment), each trial
 step projected onto the feasible arcs (:meth:`ContactProblem.clip`) and accepted when the shape
 solves stably and the residual does not grow. The best refined fit is the estimate.
@@ -26,12 +26,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core.status import Status
+from .prior import LOAD_RANGE_SCALE
 from .result import RCOND
 
 #: Start arcs, as fractions of S: every k-subset of these.
 START_FRACTIONS = (0.1, 0.3, 0.5, 0.7, 0.9)
-#: How many of the starts are refined by Levenberg-Marquardt.
-REFINED = 3
+#: The linear start's forces are cut to at most TRUST natural scales (the linearisation's reach).
+TRUST = 1.0
+#: How many of the starts (lowest residual first) are refined by Levenberg-Marquardt; with a noise level the
+#: refinement stops at the first fit whose χ² is at most m (a residual the noise explains).
+REFINED = 10
 #: Converged when the step is below XTOL in natural scales, or the residual stops falling by RTOL.
 XTOL, RTOL, MAX_ITER = 1e-9, 1e-10, 100
 
@@ -128,9 +132,15 @@ def starts(problem) -> list:
         r, J, _ = problem.linearise(state)
         D = problem.scales[k:]
         Js = J[:, k:] * D[None, :]
-        step = np.linalg.lstsq(Js, r, rcond=None)[0] * D if Js.shape[1] else np.zeros(0)
-        theta[k:] += step
-        out.append(theta)
+        ridge = np.eye(Js.shape[1]) / LOAD_RANGE_SCALE  # a force at one load range costs one unit of χ²
+        step = np.linalg.lstsq(np.vstack([Js, ridge]), np.r_[r, np.zeros(Js.shape[1])], rcond=None)[0]
+        step = step * min(1.0, TRUST / max(float(np.max(np.abs(step))), 1e-300)) * D
+        for _ in range(20):  # a start whose shape does not solve (beyond buckling, say): smaller forces
+            theta[k:] = step
+            if problem.solve(theta).success:
+                out.append(theta)
+                break
+            step = step / 2
     return out
 
 
