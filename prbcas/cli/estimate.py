@@ -1,4 +1,8 @@
-"""``prbcas estimate CONFIG --points FILE.csv | --curvatures FILE.csv [--sigma S] [--model MODEL.json]``.
+"""``prbcas estimate CONFIG --points FILE.csv | --curvatures FILE.csv [--sigma S] [--model MODEL.json] [--contacts K]``.
+
+With ``--contacts K`` (an integer, or ``auto``) the K point contact forces at unknown arcs are
+estimated instead of the tip wrench (:func:`prbcas.estimate_contact_forces`; ``--tip free`` also
+estimates the tip wrench), printed as the JSON of :meth:`prbcas.ContactEstimate.to_dict`.
 
 Prints JSON on stdout: the wrench, its standard deviations and covariance, the fit residual, the
 status (:func:`prbcas.estimation.estimate_wrench_from_shape`). CSV files have a header row:
@@ -13,6 +17,7 @@ it does a spatial config or model file (estimation from shape is planar only).
 
 from __future__ import annotations
 
+import argparse
 import csv
 import io
 import math
@@ -82,6 +87,10 @@ def run(args) -> int:
     """``prbcas estimate``: the wrench from the observed shape, as JSON; exit code 1 if it did not converge."""
     _check_planar(args)
     cfg = load_config(args.config)
+    if getattr(args, "contacts", None) is not None:
+        return _run_contacts(args, cfg)
+    if getattr(args, "tip", None) is not None:
+        raise UsageError("--tip describes the tip with --contacts K: give --contacts too")
     model = read_model(args.model) if args.model else None
     method = "prb" if model is not None else "continuum"
     mesh = None if model is not None else cfg.mesh
@@ -100,6 +109,44 @@ def run(args) -> int:
         print(f"prbcas: the estimate did not converge: {est.status} ({est.message})", file=sys.stderr)
         return EXIT_FAILED
     return EXIT_OK
+
+
+def _run_contacts(args, cfg) -> int:
+    """``--contacts K``: contact forces at unknown arcs (the continuum model; no PRB path yet)."""
+    from ..estimation.contact_forces import estimate_contact_forces
+
+    if args.model:
+        raise UsageError("--contacts estimates with the continuum model: leave out --model")
+    k = args.contacts if args.contacts == "auto" else int(args.contacts)
+    tip = getattr(args, "tip", None) or "unloaded"
+    if args.points:
+        c = read_csv_columns(args.points, _POINT_COLUMNS, "points")
+        est = estimate_contact_forces(cfg.beam, list(zip(c["x"], c["y"])), c.get("s"), args.sigma, contacts=k, tip=tip)
+    else:
+        c = read_csv_columns(args.curvatures, _CURVATURE_COLUMNS, "curvatures")
+        est = estimate_contact_forces(cfg.beam, curvatures=c["kappa"], curvature_s=c["s"], sigma_curvature=args.sigma,
+                                      contacts=k, tip=tip)
+    out = est.to_dict()
+    out["units"] = {"arc": "mm", "forces": ["N", "N"], "tip_wrench": ["N", "N", "N*mm"],
+                    "residual": "weighted RMS (1 = residual at the noise level)"}
+    sys.stdout.write(dumps(out))
+    if not est.success:
+        print(f"prbcas: the estimate did not converge: {est.status} ({est.message})", file=sys.stderr)
+        return EXIT_FAILED
+    return EXIT_OK
+
+
+def _contacts(text: str):
+    """--contacts: a positive integer or 'auto'."""
+    if text == "auto":
+        return text
+    try:
+        k = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a positive integer or 'auto', got {text!r}") from None
+    if k < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer or 'auto', got {text!r}")
+    return k
 
 
 def _check_planar(args) -> None:
@@ -127,6 +174,10 @@ def add_parser(subparsers, parents=()):
     p.add_argument("--sigma", type=positive_float, metavar="S",
                    help="noise standard deviation (mm for points, 1/mm for curvatures); default: from the residual")
     p.add_argument("--model", metavar="MODEL.json", help="a PRB model from 'prbcas fit': use the PRB estimator")
+    p.add_argument("--contacts", type=_contacts, metavar="K",
+                   help="estimate K point contact forces at unknown arcs instead of the tip wrench (K or 'auto')")
+    p.add_argument("--tip", choices=("unloaded", "free"), default=None,
+                   help="with --contacts: the tip is unloaded (default) or its wrench is estimated too")
     p.set_defaults(func=run)
     return p
 

@@ -89,6 +89,26 @@ class ContactEstimate:
     def contacts(self) -> int:
         return int(self.arc.size)
 
+    def to_dict(self) -> dict:
+        """Plain data (JSON): non-finite numbers as None."""
+        def plain(a):
+            a = np.asarray(a, dtype=float)
+            return np.where(np.isfinite(a), a, np.nan).tolist() if a.ndim else (float(a) if np.isfinite(a) else None)
+
+        def clean(v):
+            if isinstance(v, list):
+                return [clean(x) for x in v]
+            return None if isinstance(v, float) and not np.isfinite(v) else v
+
+        return {"kind": "contact-forces", "contacts": self.contacts, "arc": clean(plain(self.arc)),
+                "forces": clean(plain(self.forces)), "tip_wrench": clean(plain(self.tip_wrench)),
+                "std": clean(plain(self.std)), "covariance": clean(plain(self.covariance)),
+                "observable": [bool(v) for v in self.observable], "success": bool(self.success),
+                "status": str(self.status), "residual": clean(float(self.residual)), "iterations": int(self.iterations),
+                "sigma_hat": self.sigma_hat, "chi2": clean(float(self.chi2)), "dof": int(self.dof),
+                "criterion": self.criterion, "message": self.message, "method": self.method, "prior": self.prior,
+                "order": "(s, fx, fy) per contact, then the tip wrench (fx, fy, m) when estimated"}
+
 
 def estimate_contact_forces(beam, points=None, s=None, sigma=None, *, curvatures=None, curvature_s=None,
                             sigma_curvature=None, contacts=1, tip="unloaded", distributed=None,
