@@ -35,6 +35,7 @@ STUDIES = {
     "mujoco": "mujoco_example.py",
     "mujoco-spatial": "mujoco_spatial.py",
     "dynamics": "dynamics.py",
+    "interaction": "interaction.py",
     "report-checks": "report_checks.py",  # the side computations studies/REPORT.md quotes
 }
 #: Studies that need an optional extra: skipped with a one-line notice where it is not installed.

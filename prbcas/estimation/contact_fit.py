@@ -34,10 +34,12 @@ START_FRACTIONS = (0.1, 0.3, 0.5, 0.7, 0.9)
 #: The linear start's forces are cut to at most TRUST natural scales (the linearisation's reach).
 TRUST = 1.0
 #: How many of the starts (lowest residual first) are refined by Levenberg-Marquardt; with a noise level the
-#: refinement stops at the first fit whose χ² is at most m (a residual the noise explains).
+#: refinement stops at the first fit whose χ² the noise explains (below its 1 − 1e-4 quantile).
 REFINED = 10
 #: Converged when the step is below XTOL in natural scales, or the residual stops falling by RTOL.
 XTOL, RTOL, MAX_ITER = 1e-9, 1e-10, 100
+#: Levenberg-Marquardt damping increases (×4 each) tried per iteration before the fit stops.
+STEP_TRIALS = 12
 
 
 @dataclass
@@ -80,7 +82,7 @@ def levenberg_marquardt(problem, theta0, state=None, feet=None, max_iter: int = 
         Js = JJ * D[None, :]
         A, g = Js.T @ Js, Js.T @ rr
         accepted = False
-        for _ in range(30):
+        for _ in range(STEP_TRIALS):
             M = A + lam * np.diag(np.maximum(np.diag(A), 1e-12 * max(np.trace(A), 1e-300)))
             try:
                 step = np.linalg.solve(M, g)
@@ -166,13 +168,20 @@ def fit_contacts(problem) -> ContactFit:
         total += fit.iterations
         if fit.state is not None and (best is None or fit.cost < best.cost):
             best = fit
-        if problem.obs.noise_given and best is not None and best.cost <= best.r.size:
-            break  # a residual the noise explains (χ² below its mean plus the unknowns): no better start needed
+        if problem.obs.noise_given and best is not None and best.cost <= _explained(best.r.size - problem.size):
+            break  # a residual the noise explains: no better start needed
     if best is None:
         return ContactFit(np.zeros(problem.size), None, np.zeros(0), np.zeros((0, problem.size)), None,
                           Status.SOLVER_ERROR, "no start solved", total)
     best.iterations = total
     return best
+
+
+def _explained(dof: int) -> float:
+    """The χ² the noise explains: its 1 − 1e-4 quantile for ``dof`` degrees of freedom (the early stop)."""
+    from scipy.stats import chi2
+
+    return float(chi2.ppf(1 - 1e-4, max(dof, 1)))
 
 
 def covariance(J: np.ndarray, scales: np.ndarray, sigma2: float, prior_std=None) -> np.ndarray:
