@@ -106,12 +106,13 @@ def figure(rows_mc, rows_obs, path):
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(1, 3, figsize=(15, 4.4))
-    for sensor, mark in zip(SENSORS, ("o", "s")):
+    for sensor, mark, col in zip(SENSORS, ("o", "s"), ("C0", "C1")):
         r = [x for x in rows_obs if x["sensor"] == sensor]
         a = [x["arc (mm)"] for x in r]
-        ax[0].semilogy(a, [x["std arc (mm)"] for x in r], mark + "-", label=f"{sensor}, σ = {r[0]['sigma']:g}")
-        ax[1].semilogy(a, [x["std fy (mN)"] for x in r], mark + "-", label=f"{sensor}: std fy")
-        ax[1].semilogy(a, [x["std fx (mN)"] for x in r], mark + ":", label=f"{sensor}: std fx")
+        ax[0].semilogy(a, [x["std arc (mm)"] for x in r], mark + "-", color=col,
+                       label=f"{sensor}, σ = {r[0]['sigma']:g}")
+        ax[1].semilogy(a, [x["std fy (mN)"] for x in r], mark + "-", color=col, label=f"{sensor}: std fy")
+        ax[1].semilogy(a, [x["std fx (mN)"] for x in r], mark + ":", color=col, label=f"{sensor}: std fx (axial)")
     ax[0].set(xlabel="contact arc s_c (mm)", ylabel="std of the arc (mm)",
               title="Where a 10 mN contact can be located")
     ax[1].set(xlabel="contact arc s_c (mm)", ylabel="std of the force (mN)", title="How well its force is known")
@@ -124,6 +125,8 @@ def figure(rows_mc, rows_obs, path):
             ax[2].loglog(rel, [x["mean reported std force (mN)"] for x in r], mark + "--", color=col, alpha=0.6,
                          label=f"{case}, {sensor}: reported std")
     ax[2].set(xlabel="noise / middle noise level", ylabel="force (mN)", title="Error and reported spread")
+    ax[2].set_xticks([0.25, 1.0, 2.5], ["0.25", "1", "2.5"])
+    ax[2].minorticks_off()
     for a in ax:
         a.grid(True, which="both", alpha=0.3)
         a.legend(fontsize=6.5)
