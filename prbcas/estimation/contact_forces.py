@@ -129,10 +129,11 @@ def estimate_contact_forces(beam, points=None, s=None, sigma=None, *, curvatures
         The tip wrench: zero, estimated too, or known [fx, fy, m] (N, N, N·mm).
     distributed : (qx, qy), optional
         A known uniform distributed force (N/mm), e.g. ``prbcas.gravity_load(beam)``.
-    method : "continuum"
-        The continuum model (the PRB fast path is not available for contact forces yet).
-    model : None
-        Reserved for the PRB fast path.
+    method : {"continuum", "prb"}
+        The continuum model, or the fast path on the fitted chain ``model`` (:mod:`.contact_prb`: the
+        contact acts at the chain point of its arc; points with known arcs only, no distributed load).
+    model : PRBModel, optional
+        Required with ``method="prb"``.
     load_range : array_like (3,), optional
         Range of [fx, fy, m] (N, N, N·mm) for what counts as resolved; default π²/4·(EI/S², EI/S², EI/S).
 
@@ -141,25 +142,34 @@ def estimate_contact_forces(beam, points=None, s=None, sigma=None, *, curvatures
     ContactEstimate
     """
     _check_member(beam)
-    if method != "continuum":
-        raise ValueError(f"method must be 'continuum' (the PRB fast path for contact forces is not available "
-                         f"yet), got {method!r}")
-    if model is not None:
-        raise ValueError("model is only for a PRB fast path, which contact forces do not have yet")
+    if method not in ("continuum", "prb"):
+        raise ValueError(f"method must be 'continuum' or 'prb', got {method!r}")
+    if method == "continuum" and model is not None:
+        raise ValueError("model is only used with method='prb'")
     obs = Observations.build(beam.length, points, s, sigma, curvatures, curvature_s, sigma_curvature)
     tip_free, tip_known = _check_tip(tip)
     q = _check_distributed(distributed)
     R = _check_range(load_range, beam)
+    if method == "prb":
+        from .contact_prb import check_prb
+
+        check_prb(model, obs, q)
+    chain = model if method == "prb" else None
     if isinstance(contacts, str) and contacts == "auto":
-        return choose_contacts(beam, obs, tip_free, tip_known, q, R)
+        return choose_contacts(beam, obs, tip_free, tip_known, q, R, chain)
     k = _check_contacts(contacts)
     _check_capacity(obs, k, tip_free)
-    return _estimate(beam, obs, k, tip_free, tip_known, q, R)
+    return _estimate(beam, obs, k, tip_free, tip_known, q, R, chain)
 
 
-def _estimate(beam, obs, k, tip_free, tip_known, q, R) -> ContactEstimate:
+def _estimate(beam, obs, k, tip_free, tip_known, q, R, chain=None) -> ContactEstimate:
     """The estimate by the rule of the module notes: maximum likelihood, or MAP when it leaves one unresolved."""
-    problem = ContactProblem(beam, obs, k, tip_free, tip_known, q)
+    if chain is None:
+        problem = ContactProblem(beam, obs, k, tip_free, tip_known, q)
+    else:
+        from .contact_prb import ChainContactProblem
+
+        problem = ChainContactProblem(chain, obs, k, tip_free, tip_known)
     n = problem.size
     ranges = np.r_[np.full(k, beam.length / np.sqrt(12.0)), np.tile(R[:2], k), R if tip_free else []]
     fit = fit_contacts(problem)
@@ -198,7 +208,8 @@ def _estimate(beam, obs, k, tip_free, tip_known, q, R) -> ContactEstimate:
     msg = fit.message + _note(theta, k, observable, prior)
     return ContactEstimate(theta[:k].copy(), theta[k:3 * k].reshape(k, 2).copy(), np.array(tip_w, float), cov, std,
                            fit.code is Status.SUCCESS, fit.code, observable, float(np.sqrt(chi2 / m)), its,
-                           sigma_hat, chi2, dof, message=msg, prior=prior)
+                           sigma_hat, chi2, dof, message=msg, prior=prior,
+                           method="continuum" if chain is None else "prb")
 
 
 def _note(theta, k, observable, prior) -> str:
@@ -212,7 +223,7 @@ def _note(theta, k, observable, prior) -> str:
     return msg
 
 
-def choose_contacts(beam, obs, tip_free, tip_known, q, R) -> ContactEstimate:
+def choose_contacts(beam, obs, tip_free, tip_known, q, R, chain=None) -> ContactEstimate:
     """k = 0, 1, …, :data:`AUTO_MAX` (as the observations allow): the smallest k that fits.
 
     With a noise level: the smallest k whose whitened χ² passes the test χ² <= χ²_{1−α}(m − n), α =
@@ -225,7 +236,7 @@ def choose_contacts(beam, obs, tip_free, tip_known, q, R) -> ContactEstimate:
     for k in range(AUTO_MAX + 1):
         if _capacity(obs, k, tip_free) < 0:
             break
-        est = _estimate(beam, obs, k, tip_free, tip_known, q, R)
+        est = _estimate(beam, obs, k, tip_free, tip_known, q, R, chain)
         fits[k] = est
         m = est.dof + (3 * k + (3 if tip_free else 0))
         if obs.noise_given:

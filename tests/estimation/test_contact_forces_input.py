@@ -30,7 +30,8 @@ PTS = np.column_stack([ARCS, np.zeros(10)])
     ({"tip": [np.nan, 0, 0]}, "finite"),
     ({"distributed": (0.0, "s")}, "distributed must be two numbers"),
     ({"distributed": (1.0, 2.0, 3.0)}, "distributed must be two numbers"),
-    ({"method": "prb"}, "method must be 'continuum'"),
+    ({"method": "prb"}, "needs a fitted prbcas.PRBModel"),
+    ({"method": "chain"}, "method must be"),
     ({"load_range": [1, -1, 1]}, "load_range"),
     ({"contacts": 4}, "12 unknowns, but the observations carry 10"),  # 5 points of known s: 10 values
 ])
