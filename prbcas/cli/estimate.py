@@ -2,7 +2,8 @@
 
 With ``--contacts K`` (an integer, or ``auto``) the K point contact forces at unknown arcs are
 estimated instead of the tip wrench (:func:`prbcas.estimate_contact_forces`; ``--tip free`` also
-estimates the tip wrench), printed as the JSON of :meth:`prbcas.ContactEstimate.to_dict`.
+estimates the tip wrench; ``--model`` uses the chain's fast path), printed as the JSON of
+:meth:`prbcas.ContactEstimate.to_dict`.
 
 Prints JSON on stdout: the wrench, its standard deviations and covariance, the fit residual, the
 status (:func:`prbcas.estimation.estimate_wrench_from_shape`). CSV files have a header row:
@@ -112,20 +113,19 @@ def run(args) -> int:
 
 
 def _run_contacts(args, cfg) -> int:
-    """``--contacts K``: contact forces at unknown arcs (the continuum model; no PRB path yet)."""
+    """``--contacts K``: contact forces at unknown arcs (the continuum model, or the chain with ``--model``)."""
     from ..estimation.contact_forces import estimate_contact_forces
 
-    if args.model:
-        raise UsageError("--contacts estimates with the continuum model: leave out --model")
-    k = args.contacts if args.contacts == "auto" else int(args.contacts)
-    tip = getattr(args, "tip", None) or "unloaded"
+    model = read_model(args.model) if args.model else None
+    kw = {"contacts": args.contacts, "tip": getattr(args, "tip", None) or "unloaded",
+          "method": "prb" if model is not None else "continuum", "model": model}
     if args.points:
         c = read_csv_columns(args.points, _POINT_COLUMNS, "points")
-        est = estimate_contact_forces(cfg.beam, list(zip(c["x"], c["y"])), c.get("s"), args.sigma, contacts=k, tip=tip)
+        est = estimate_contact_forces(cfg.beam, list(zip(c["x"], c["y"])), c.get("s"), args.sigma, **kw)
     else:
         c = read_csv_columns(args.curvatures, _CURVATURE_COLUMNS, "curvatures")
         est = estimate_contact_forces(cfg.beam, curvatures=c["kappa"], curvature_s=c["s"], sigma_curvature=args.sigma,
-                                      contacts=k, tip=tip)
+                                      **kw)
     out = est.to_dict()
     out["units"] = {"arc": "mm", "forces": ["N", "N"], "tip_wrench": ["N", "N", "N*mm"],
                     "residual": "weighted RMS (1 = residual at the noise level)"}
