@@ -38,8 +38,9 @@ TRUST = 1.0
 REFINED = 10
 #: Converged when the step is below XTOL in natural scales, or the residual stops falling by RTOL.
 XTOL, RTOL, MAX_ITER = 1e-9, 1e-10, 100
-#: Levenberg-Marquardt damping increases (×4 each) tried per iteration before the fit stops.
-STEP_TRIALS = 12
+#: Levenberg-Marquardt damping increases (×4 each) tried per iteration before the fit stops; it has then
+#: converged if the full Gauss-Newton step's predicted decrease of |r|² is below STATIONARY·|r|².
+STEP_TRIALS, STATIONARY = 12, 1e-8
 
 
 @dataclass
@@ -100,11 +101,13 @@ def levenberg_marquardt(problem, theta0, state=None, feet=None, max_iter: int = 
                     accepted = True
                     break
             lam *= 4.0
-        if not accepted:
+        if not accepted:  # stationary (the Gauss-Newton step would lower the cost by a rounding amount) or stuck
             size = float(np.max(np.abs(step)))
-            code = Status.SUCCESS if size <= 1e-6 or lam > 1e8 else Status.RESIDUAL_TOO_LARGE
-            return _done(problem, theta, state, r, J, feet, code, f"stopped after {it - 1} iterations: no step "
-                         f"lowered the residual (last step {size:.2g} in natural scales)", it - 1)
+            gain = float(rr @ (Js @ np.linalg.lstsq(Js, rr, rcond=None)[0]))  # the full GN step's predicted decrease
+            ok = gain <= STATIONARY * max(cost, 1e-300)
+            return _done(problem, theta, state, r, J, feet, Status.SUCCESS if ok else Status.RESIDUAL_TOO_LARGE,
+                         f"stopped after {it - 1} iterations: no step lowered the residual (last step {size:.2g} in "
+                         f"natural scales, predicted decrease {gain:.2g} of {cost:.4g})", it - 1)
         moved = float(np.max(np.abs((trial_theta - theta) / D)))
         drop = cost - cost_t
         theta, state, r, J, feet, cost, rr, JJ = trial_theta, trial, r_t, J_t, feet_t, cost_t, rr_t, JJ_t

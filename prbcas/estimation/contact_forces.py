@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..core.status import Status
-from .contact_fit import covariance, fit_contacts
+from .contact_fit import covariance, fit_contacts, levenberg_marquardt
 from .contact_problem import ContactProblem
 from .observations import Observations, as_array
 from .prior import RESOLVED_FRACTION, default_load_range
@@ -191,8 +191,11 @@ def _estimate(beam, obs, k, tip_free, tip_known, q, R, chain=None) -> ContactEst
     if n and not observable.all() and np.isfinite(s2):  # MAP with the explicit prior over the ranges
         mean = np.r_[np.full(k, beam.length / 2), np.zeros(2 * k), np.zeros(3) if tip_free else []]
         problem.prior, problem.noise = (mean, ranges), np.sqrt(s2)
-        fit_map = fit_contacts(problem)
-        its += fit_map.iterations
+        tries = [levenberg_marquardt(problem, fit.theta), fit_contacts(problem)]  # from the ML estimate, the starts
+        its += sum(f.iterations for f in tries)
+        solved = [f for f in tries if f.state is not None]
+        good = [f for f in solved if f.code is Status.SUCCESS] or solved
+        fit_map = min(good, key=lambda f: f.cost) if good else tries[0]
         if fit_map.state is not None:
             fit = fit_map
             prior = {"kind": "gaussian", "mean": mean.tolist(), "std": ranges.tolist()}
