@@ -39,7 +39,8 @@ REFINED = 10
 #: Converged when the step is below XTOL in natural scales, or the residual stops falling by RTOL.
 XTOL, RTOL, MAX_ITER = 1e-9, 1e-10, 100
 #: Levenberg-Marquardt damping increases (×4 each) tried per iteration before the fit stops; it has then
-#: converged if the full Gauss-Newton step's predicted decrease of |r|² is below STATIONARY·|r|².
+#: converged if the undamped Gauss-Newton step's predicted decrease of |r|² is below STATIONARY·|r|², or
+#: the step itself below 1e3·XTOL natural scales (the rounding floor of noise-free data).
 STEP_TRIALS, STATIONARY = 12, 1e-8
 
 
@@ -103,8 +104,9 @@ def levenberg_marquardt(problem, theta0, state=None, feet=None, max_iter: int = 
             lam *= 4.0
         if not accepted:  # stationary (the Gauss-Newton step would lower the cost by a rounding amount) or stuck
             size = float(np.max(np.abs(step)))
-            gain = float(rr @ (Js @ np.linalg.lstsq(Js, rr, rcond=None)[0]))  # the full GN step's predicted decrease
-            ok = gain <= STATIONARY * max(cost, 1e-300)
+            full = np.linalg.lstsq(Js, rr, rcond=None)[0]  # the undamped Gauss-Newton step (natural scales)
+            gain = float(rr @ (Js @ full))  # its predicted decrease of |r|²
+            ok = gain <= STATIONARY * max(cost, 1e-300) or float(np.max(np.abs(full))) <= 1e3 * XTOL
             return _done(problem, theta, state, r, J, feet, Status.SUCCESS if ok else Status.RESIDUAL_TOO_LARGE,
                          f"stopped after {it - 1} iterations: no step lowered the residual (last step {size:.2g} in "
                          f"natural scales, predicted decrease {gain:.2g} of {cost:.4g})", it - 1)
