@@ -71,8 +71,9 @@ def monte_carlo(beam, trials, progress):
             k = len(arcs)
             err_s.append(est.arc - arcs)
             err_f.append((est.forces - forces).ravel())
-            std_s.append(est.std[:k])
-            std_f.append(est.std[k:3 * k])
+            per = est.std[:3 * k].reshape(k, 3)  # (s, fx, fy) per contact
+            std_s.append(per[:, 0])
+            std_f.append(per[:, 1:].ravel())
             resolved += bool(est.observable.all() and est.prior is None)
         e_s, e_f = np.array(err_s), np.array(err_f)
         rows.append({

@@ -209,10 +209,18 @@ def _estimate(beam, obs, k, tip_free, tip_known, q, R, chain=None) -> ContactEst
     theta = fit.theta
     tip_w = theta[3 * k:3 * k + 3] if tip_free else np.asarray(tip_known, float)
     msg = fit.message + _note(theta, k, observable, prior)
+    order = _per_contact(k, n)  # θ is (arcs, forces, tip): report (s, fx, fy) per contact, then the tip
+    cov, std, observable = cov[np.ix_(order, order)], std[order], observable[order]
     return ContactEstimate(theta[:k].copy(), theta[k:3 * k].reshape(k, 2).copy(), np.array(tip_w, float), cov, std,
                            fit.code is Status.SUCCESS, fit.code, observable, float(np.sqrt(chi2 / m)), its,
                            sigma_hat, chi2, dof, message=msg, prior=prior,
                            method="continuum" if chain is None else "prb")
+
+
+def _per_contact(k: int, n: int) -> np.ndarray:
+    """Indices taking θ = (s_1..s_k, f_1x, f_1y, …, tip) to (s_1, f_1x, f_1y, s_2, …, tip)."""
+    per = [i for c in range(k) for i in (c, k + 2 * c, k + 2 * c + 1)]
+    return np.array(per + list(range(3 * k, n)), dtype=int)
 
 
 def _note(theta, k, observable, prior) -> str:

@@ -77,3 +77,11 @@ def test_auto_chooses_by_the_chi2_test_and_says_so():
     assert est.contacts == 1 and est.criterion.startswith("chi2 test")
     assert abs(est.arc[0] - 30.0) <= 1e-4 * S
     assert set(est.candidates) == {0, 1}
+
+
+def test_covariance_is_ordered_per_contact():
+    """The fit's unknowns are (arcs, forces, tip); the result is (s, fx, fy) per contact, then the tip."""
+    from prbcas.estimation.contact_forces import _per_contact
+
+    assert _per_contact(2, 9).tolist() == [0, 2, 3, 1, 4, 5, 6, 7, 8]
+    assert _per_contact(1, 3).tolist() == [0, 1, 2]

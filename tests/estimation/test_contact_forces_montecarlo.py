@@ -57,7 +57,7 @@ def test_monte_carlo_one_contact_camera_points():
     for _ in range(T):
         e = estimate_contact_forces(CATHETER, clean + rng.normal(0.0, SIGMA, clean.shape), S25, SIGMA)
         assert e.success and e.observable.all(), e.message
-        th = np.r_[e.arc, e.forces.ravel()]
+        th = np.column_stack([e.arc, e.forces]).ravel()  # (s, fx, fy) per contact, as .std
         est.append(th)
         z.append((th - theta) / e.std)
         reported.append(e.std)
