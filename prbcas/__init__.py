@@ -30,6 +30,7 @@ try:  # the command's first 2 s go here: an interrupt is one line and exit 130, 
     from .core.options import ChainOptions, ContinuumOptions, IpoptOptions, NewtonOptions, RodNewtonOptions, RodOptions
     from .core.status import Status
     from .estimation import estimate_wrench_from_shape, estimate_wrench_from_tip, observability
+    from .estimation.contact_forces import ContactEstimate, estimate_contact_forces
     from .io.config_reader import ConfigError
     from .io.export import export_model, read_model, write_model
     from .io.mjcf import to_mjcf
@@ -63,6 +64,7 @@ __all__ = [
     "estimate_wrench_from_shape", "estimate_wrench_from_tip", "observability", "spatial",
     "SingularConfigurationError", "UnobservableWrenchWarning", "coarsest_mesh", "CoupledOptions", "RodOptions",
     "RodNewtonOptions", "modes", "gravity_load", "obstacles", "Point", "Wall", "Circle",
+    "estimate_contact_forces", "ContactEstimate",
 ]
 
 
