@@ -118,7 +118,8 @@ def estimate_contact_forces(beam, points=None, s=None, sigma=None, *, curvatures
     Parameters
     ----------
     beam : Beam
-        A uniform planar member (constant EI and κ0). Spatial members (``Rod``) are not supported yet.
+        A planar member, uniform or not (EI(s), κ0(s) profiles, smooth for spectral accuracy: a kink in a
+        profile between contacts slows the convergence). Spatial members (``Rod``) are not supported yet.
     points, s, sigma, curvatures, curvature_s, sigma_curvature
         The observations, as :func:`prbcas.estimate_wrench_from_shape` takes them (``s=None``: the
         arcs of the points are unknown and handled by variable projection; ``sigma=None``: the noise
@@ -284,9 +285,6 @@ def _check_member(beam) -> None:
         if kind == "Rod":
             raise ValueError("contact forces of a spatial member (Rod) are not supported yet: planar Beam only")
         raise ValueError(f"beam must be a prbcas.Beam, got {kind}")
-    grid = np.linspace(0.0, beam.length, 33)
-    if np.ptp(beam.EI(grid)) != 0.0 or np.ptp(beam.curvature(grid)) != 0.0:
-        raise ValueError("contact forces are estimated for uniform members (constant EI and curvature) only")
 
 
 def _check_tip(tip):

@@ -18,10 +18,16 @@ with the Gauss-Legendre points σ_q = b_j + ℓ_j t_q of every segment, so that 
 segment and Π is a smooth function of the arcs: CasADi differentiates ∇Π with respect to the arcs,
 the forces and the tip wrench exactly, and dz/dp = −(∇²Π)⁻¹ ∂∇Π/∂p (implicit-function theorem).
 
-Parameters p = [s_1..s_k, f_1x, f_1y, …, f_kx, f_ky, F_x, F_y, m, q_x, q_y]; the member enters as
-the constants [S, EI, κ0] (uniform members: EI and κ0 constant). The observation of one arc s
-(:meth:`ContactModel.observe`) is [x(s), y(s), θ(s), θ′(s)], θ′ of the polynomial (spectrally
-accurate, unlike a low-degree collocation's derivative).
+Parameters p = [s_1..s_k, f_1x, f_1y, …, f_kx, f_ky, F_x, F_y, m, q_x, q_y]; a uniform member enters
+as the constants c = [S, EI, κ0]. A non-uniform one (``ContactModel(k, uniform=False)``: EI(s), κ0(s)
+profiles) enters through its values at the quadrature points σ_q, which move with the arcs: c = [S,
+EI_ref, κ_ref, EI(σ⁰_q), EI′(σ⁰_q), κ0(σ⁰_q), κ0′(σ⁰_q), σ⁰_q] (:func:`member_constants`, at the
+current arcs), and Π uses the tangents EI(σ_q) ≈ EI(σ⁰_q) + EI′(σ⁰_q)(σ_q − σ⁰_q) (likewise κ0): exact
+in value at the evaluation point σ_q = σ⁰_q and in the first derivative with respect to the arcs,
+which is all Newton (∇Π, ∇²Π in z) and the sensitivity ∂∇Π/∂p use. The segments stay analytic when
+the profiles are smooth; a profile with a kink between contacts loses the spectral accuracy.
+The observation of one arc s (:meth:`ContactModel.observe`) is [x(s), y(s), θ(s), θ′(s)], θ′ of the
+polynomial (spectrally accurate, unlike a low-degree collocation's derivative).
 """
 
 from __future__ import annotations
@@ -79,9 +85,10 @@ def _basis_matrix(nodes, t, derivative=False) -> np.ndarray:
 class ContactModel:
     """The segmented elastica of the module notes for k contacts (CasADi Functions built once per k)."""
 
-    def __init__(self, k: int, N: int = DEGREE):
-        self.k, self.N = int(k), int(N)
-        key = (self.k, self.N)
+    def __init__(self, k: int, N: int = DEGREE, uniform: bool = True):
+        self.k, self.N, self.uniform = int(k), int(N), bool(uniform)
+        self.tq = (npleg.leggauss(self.N + 2)[0] + 1.0) / 2.0
+        key = (self.k, self.N) if self.uniform else (self.k, self.N, "profiles")
         if key not in _CACHE:
             _CACHE[key] = self._build()
         self.fn = _CACHE[key]
@@ -97,8 +104,9 @@ class ContactModel:
         Lq, dLq = _basis_matrix(nodes, tq), _basis_matrix(nodes, tq, derivative=True)
         z = ca.SX.sym("z", (k + 1) * N)
         p = ca.SX.sym("p", 3 * k + 5)
-        c = ca.SX.sym("c", 3)  # S, EI, κ0
-        S, EI, kap = c[0], c[1], c[2]
+        nq = (k + 1) * (N + 2)
+        c = ca.SX.sym("c", 3 if self.uniform else 3 + 5 * nq)  # S, EI, κ0 (module notes)
+        S = c[0]
         th = ca.vertcat(0, z)
         arcs = [p[i] for i in range(k)]
         b = [0] + arcs + [S]
@@ -113,6 +121,7 @@ class ContactModel:
             thq = ca.mtimes(ca.DM(Lq), tn)
             dthq = ca.mtimes(ca.DM(dLq), tn) / ell
             sig = b[j] + ell * ca.DM(tq)
+            EI, kap = self._profiles(c, j, sig)
             nx = F[0] + sum(p[k + 2 * cc] for cc in range(j, k)) + q[0] * (S - sig)
             ny = F[1] + sum(p[k + 2 * cc + 1] for cc in range(j, k)) + q[1] * (S - sig)
             Pi += ell * ca.dot(ca.DM(wq), 0.5 * EI * (dthq - kap) ** 2 - nx * ca.cos(thq) - ny * ca.sin(thq))
@@ -155,6 +164,20 @@ class ContactModel:
         fn["values"] = ca.Function("contact_values", [z, p, c, s, sel], [out])
         fn["maps"] = {}
         return fn
+
+    def _profiles(self, c, j: int, sig):
+        """EI and κ0 at the quadrature points ``sig`` of segment j (the tangents of the module notes)."""
+        if self.uniform:
+            return c[1], c[2]
+        nq, w = (self.k + 1) * (self.N + 2), self.N + 2
+        part = [c[3 + a * nq + j * w:3 + a * nq + (j + 1) * w] for a in range(5)]
+        d = sig - part[4]
+        return part[0] + part[1] * d, part[2] + part[3] * d
+
+    def quadrature_arcs(self, p, S) -> np.ndarray:
+        """The quadrature points σ_q of every segment at the arcs of p ((k + 1)(N + 2),)."""
+        b = np.concatenate([[0.0], np.asarray(p[:self.k], float), [S]])
+        return np.concatenate([b[j] + (b[j + 1] - b[j]) * self.tq for j in range(self.k + 1)])
 
     def _mapped(self, name: str, m: int):
         """The Function ``name`` mapped over m arcs (built once per m)."""
@@ -247,3 +270,16 @@ class ContactModel:
         Jz = Jz.reshape(4, m, self.n)
         Jp = Jp.reshape(4, m, self.n_params)
         return out, np.einsum("omn,np->omp", Jz, dz) + Jp
+
+
+def member_constants(beam, model: ContactModel, p, ref) -> np.ndarray:
+    """c of a non-uniform member (module notes) at the arcs of p: ``ref`` = [S, EI_ref, κ_ref], then the
+    profiles and their slopes (central differences, step 1e-6·S, one-sided at the ends) at σ⁰_q."""
+    S = float(ref[0])
+    sq = model.quadrature_arcs(p, S)
+    h = 1e-6 * S
+    lo, hi = np.clip(sq - h, 0.0, S), np.clip(sq + h, 0.0, S)
+    parts = []
+    for prof in (beam.EI, beam.curvature):
+        parts += [prof(sq), (prof(hi) - prof(lo)) / (hi - lo)]
+    return np.concatenate([np.asarray(ref, float), *parts, sq])

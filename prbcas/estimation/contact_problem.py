@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .contact_model import ContactModel
+from .contact_model import ContactModel, member_constants
 
 #: Smallest gap between contact arcs, and between a contact and the member's ends, as a fraction of S.
 GAP = 1e-3
@@ -40,9 +40,14 @@ class ContactProblem:
     def __init__(self, beam, obs, k: int, tip_free: bool, tip_known, distributed):
         self.obs, self.k, self.tip_free = obs, int(k), bool(tip_free)
         S = beam.length
-        EI = float(beam.EI(np.array([0.0]))[0])
-        self.const = np.array([S, EI, float(beam.curvature(np.array([0.0]))[0])])
-        self.model = ContactModel(self.k)
+        grid = np.linspace(0.0, S, 33)
+        EIs, kaps = beam.EI(grid), beam.curvature(grid)
+        uniform = np.ptp(EIs) == 0.0 and np.ptp(kaps) == 0.0
+        EI = float(beam.EI(np.array([0.0]))[0]) if uniform else float(np.mean(EIs))
+        kap = float(beam.curvature(np.array([0.0]))[0]) if uniform else float(np.mean(kaps))
+        self.const = np.array([S, EI, kap])
+        self.model = ContactModel(self.k, uniform=uniform)
+        self._member = None if uniform else beam
         self.fixed = np.zeros(self.model.n_params)
         self.fixed[3 * k:3 * k + 3] = tip_known
         self.fixed[3 * k + 3:] = distributed
@@ -87,11 +92,18 @@ class ContactProblem:
             theta[:k], theta[k:3 * k] = s, forces.ravel()
         return theta
 
+    def constants(self, p) -> np.ndarray:
+        """The member's constants c of :class:`.contact_model.ContactModel` at parameters p."""
+        if self._member is None:
+            return self.const
+        return member_constants(self._member, self.model, p, self.const)
+
     def solve(self, theta, state: State | None = None) -> State:
         p = self.params(theta)
-        z, ok = self.model.solve(p, self.const, None if state is None else state.z)
+        c = self.constants(p)
+        z, ok = self.model.solve(p, c, None if state is None else state.z)
         if not ok and state is not None:  # a warm start too far away: from the unloaded member
-            z, ok = self.model.solve(p, self.const, None)
+            z, ok = self.model.solve(p, c, None)
         return State(np.asarray(theta, float), p, z, ok)
 
     # -- residual -----------------------------------------------------------------------------------
@@ -102,7 +114,7 @@ class ContactProblem:
         known = obs.point_s is not None
         rs, Js, sg = [], [], []
         if mp and known:
-            out, d = model.observe(state.z, state.p, self.const, obs.point_s, derivatives)
+            out, d = model.observe(state.z, state.p, self.constants(state.p), obs.point_s, derivatives)
             rs.append(self.y[:2 * mp] - np.r_[out[0], out[1]])
             sg.append(self.sig[:2 * mp])
             if derivatives:
@@ -115,7 +127,7 @@ class ContactProblem:
             if derivatives:
                 Js.append(J_p)
         if mc:
-            out, d = model.observe(state.z, state.p, self.const, obs.curvature_s, derivatives)
+            out, d = model.observe(state.z, state.p, self.constants(state.p), obs.curvature_s, derivatives)
             rs.append(self.y[2 * mp:] - out[3])
             sg.append(self.sig[2 * mp:])
             if derivatives:
@@ -125,7 +137,7 @@ class ContactProblem:
         return np.concatenate(rs) / sig, J, feet
 
     def _normal_rows(self, state: State, feet, derivatives: bool):
-        out, d = self.model.observe(state.z, state.p, self.const, feet, derivatives)
+        out, d = self.model.observe(state.z, state.p, self.constants(state.p), feet, derivatives)
         S = self.const[0]
         rows_r, rows_J, per = [], [], []
         for i, (pt, si) in enumerate(zip(self.obs.points, feet)):
@@ -146,15 +158,15 @@ class ContactProblem:
 
     def project(self, state: State, feet=None, iterations: int = 30) -> np.ndarray:
         """Arcs of the feet of the normals from the points to the current curve (nearest foot)."""
-        S, pts, model = self.const[0], self.obs.points, self.model
+        S, pts, model, const = self.const[0], self.obs.points, self.model, self.constants(state.p)
         if feet is None:
             grid = np.linspace(0.0, S, 401)
-            g = model.observe(state.z, state.p, self.const, grid, False)[0]
+            g = model.observe(state.z, state.p, const, grid, False)[0]
             dist = (g[0][None, :] - pts[:, :1]) ** 2 + (g[1][None, :] - pts[:, 1:]) ** 2
             feet = grid[np.argmin(dist, axis=1)]
         s = np.asarray(feet, float).copy()
         for _ in range(iterations):
-            o = model.observe(state.z, state.p, self.const, s, False)[0]
+            o = model.observe(state.z, state.p, const, s, False)[0]
             dx, dy = o[0] - pts[:, 0], o[1] - pts[:, 1]
             c, sn = np.cos(o[2]), np.sin(o[2])
             f = dx * c + dy * sn

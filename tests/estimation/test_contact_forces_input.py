@@ -54,9 +54,6 @@ def test_members_not_supported():
     rod = spatial.Rod.from_beam(CATHETER, 13.0)
     with pytest.raises(ValueError, match="spatial member"):
         estimate_contact_forces(rod, PTS, ARCS, 0.02)
-    tapered = Beam(50.0, "17 + 0.01*s")
-    with pytest.raises(ValueError, match="uniform members"):
-        estimate_contact_forces(tapered, PTS, ARCS, 0.02)
 
 
 def test_unresolved_contact_is_reported():
