@@ -240,7 +240,7 @@ def export_contact_estimator(model, point_s, out_dir, contacts: int = 1, sigma=N
 
 def _check(model, point_s, sigma, contacts, tip):
     from ..planar.chain import PRBModel
-    from .contact_forces import MAX_CONTACTS, _check_contacts, _check_tip
+    from .contact_forces import MAX_CONTACTS, check_contacts, check_tip
     from .observations import as_array
 
     if not isinstance(model, PRBModel):
@@ -248,8 +248,8 @@ def _check(model, point_s, sigma, contacts, tip):
     s = as_array(point_s, "point_s", "marker arcs (mm)").ravel()
     if s.size == 0 or (s < 0).any() or (s > model.total_length).any():
         raise ValueError(f"point_s must be marker arcs in [0, {model.total_length:g}] mm")
-    k = _check_contacts(contacts)
-    tip_free, tip_known = _check_tip(tip)
+    k = check_contacts(contacts)
+    tip_free, tip_known = check_tip(tip)
     if 2 * s.size < 3 * k + (3 if tip_free else 0):
         raise ValueError(f"{s.size} markers carry {2 * s.size} values, fewer than the {3 * k} unknowns of {k} "
                          f"contact(s) (at most {MAX_CONTACTS})")

@@ -148,7 +148,7 @@ def estimate_contact_forces(beam, points=None, s=None, sigma=None, *, curvatures
     if method == "continuum" and model is not None:
         raise ValueError("model is only used with method='prb'")
     obs = Observations.build(beam.length, points, s, sigma, curvatures, curvature_s, sigma_curvature)
-    tip_free, tip_known = _check_tip(tip)
+    tip_free, tip_known = check_tip(tip)
     q = _check_distributed(distributed)
     R = _check_range(load_range, beam)
     if method == "prb":
@@ -158,7 +158,7 @@ def estimate_contact_forces(beam, points=None, s=None, sigma=None, *, curvatures
     chain = model if method == "prb" else None
     if isinstance(contacts, str) and contacts == "auto":
         return choose_contacts(beam, obs, tip_free, tip_known, q, R, chain)
-    k = _check_contacts(contacts)
+    k = check_contacts(contacts)
     _check_capacity(obs, k, tip_free)
     return _estimate(beam, obs, k, tip_free, tip_known, q, R, chain)
 
@@ -287,7 +287,8 @@ def _check_member(beam) -> None:
         raise ValueError(f"beam must be a prbcas.Beam, got {kind}")
 
 
-def _check_tip(tip):
+def check_tip(tip):
+    """(tip_free, known wrench) of the ``tip`` argument; a one-line error for anything else."""
     if isinstance(tip, str):
         if tip == "unloaded":
             return False, np.zeros(3)
@@ -323,7 +324,8 @@ def _check_range(load_range, beam) -> np.ndarray:
     return R
 
 
-def _check_contacts(contacts) -> int:
+def check_contacts(contacts) -> int:
+    """The number of contacts, an integer 1 … MAX_CONTACTS; a one-line error for anything else."""
     if isinstance(contacts, bool) or not isinstance(contacts, (int, np.integer)):
         raise ValueError(f"contacts must be an integer 1 … {MAX_CONTACTS} or 'auto', got {contacts!r}")
     if not 1 <= contacts <= MAX_CONTACTS:
