@@ -118,7 +118,8 @@ def estimate_contact_forces(beam, points=None, s=None, sigma=None, *, curvatures
     Parameters
     ----------
     beam : Beam
-        A uniform planar member (constant EI and κ0). Spatial members (``Rod``) are not supported yet.
+        A planar member, uniform or not (EI(s), κ0(s) profiles, smooth for spectral accuracy: a kink in a
+        profile between contacts slows the convergence). Spatial members (``Rod``) are not supported yet.
     points, s, sigma, curvatures, curvature_s, sigma_curvature
         The observations, as :func:`prbcas.estimate_wrench_from_shape` takes them (``s=None``: the
         arcs of the points are unknown and handled by variable projection; ``sigma=None``: the noise
@@ -147,7 +148,7 @@ def estimate_contact_forces(beam, points=None, s=None, sigma=None, *, curvatures
     if method == "continuum" and model is not None:
         raise ValueError("model is only used with method='prb'")
     obs = Observations.build(beam.length, points, s, sigma, curvatures, curvature_s, sigma_curvature)
-    tip_free, tip_known = _check_tip(tip)
+    tip_free, tip_known = check_tip(tip)
     q = _check_distributed(distributed)
     R = _check_range(load_range, beam)
     if method == "prb":
@@ -157,7 +158,7 @@ def estimate_contact_forces(beam, points=None, s=None, sigma=None, *, curvatures
     chain = model if method == "prb" else None
     if isinstance(contacts, str) and contacts == "auto":
         return choose_contacts(beam, obs, tip_free, tip_known, q, R, chain)
-    k = _check_contacts(contacts)
+    k = check_contacts(contacts)
     _check_capacity(obs, k, tip_free)
     return _estimate(beam, obs, k, tip_free, tip_known, q, R, chain)
 
@@ -284,12 +285,10 @@ def _check_member(beam) -> None:
         if kind == "Rod":
             raise ValueError("contact forces of a spatial member (Rod) are not supported yet: planar Beam only")
         raise ValueError(f"beam must be a prbcas.Beam, got {kind}")
-    grid = np.linspace(0.0, beam.length, 33)
-    if np.ptp(beam.EI(grid)) != 0.0 or np.ptp(beam.curvature(grid)) != 0.0:
-        raise ValueError("contact forces are estimated for uniform members (constant EI and curvature) only")
 
 
-def _check_tip(tip):
+def check_tip(tip):
+    """(tip_free, known wrench) of the ``tip`` argument; a one-line error for anything else."""
     if isinstance(tip, str):
         if tip == "unloaded":
             return False, np.zeros(3)
@@ -325,7 +324,8 @@ def _check_range(load_range, beam) -> np.ndarray:
     return R
 
 
-def _check_contacts(contacts) -> int:
+def check_contacts(contacts) -> int:
+    """The number of contacts, an integer 1 … MAX_CONTACTS; a one-line error for anything else."""
     if isinstance(contacts, bool) or not isinstance(contacts, (int, np.integer)):
         raise ValueError(f"contacts must be an integer 1 … {MAX_CONTACTS} or 'auto', got {contacts!r}")
     if not 1 <= contacts <= MAX_CONTACTS:
