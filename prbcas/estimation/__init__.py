@@ -13,6 +13,8 @@ likelihood when the data resolve every component within the load range (``load_r
 a MAP estimate with an explicit Gaussian prior over it and the posterior covariance (``.prior``).
 """
 
+from .contact_export import export_contact_estimator
+from .contact_forces import ContactEstimate, estimate_contact_forces
 from .observability import Observability, SensorLayout, observability, plot_std_against_count
 from .prb import PRBEstimator, export_estimator
 from .prior import GaussianPrior
@@ -23,5 +25,5 @@ from .tip import estimate_wrench_from_tip
 __all__ = [
     "estimate_wrench_from_shape", "estimate_wrench_from_tip", "observability", "SensorLayout", "Observability",
     "WrenchEstimate", "ContinuumEstimator", "PRBEstimator", "export_estimator", "plot_std_against_count",
-    "GaussianPrior",
+    "GaussianPrior", "estimate_contact_forces", "ContactEstimate", "export_contact_estimator",
 ]
