@@ -1,9 +1,14 @@
 """The MJCF export with obstacles: MuJoCo's contact settles where the chain's contact equilibrium is.
 
-MuJoCo's contact is soft: the export's defaults (module notes of :mod:`prbcas.planar.contact_mjcf`)
-make its penetration a few µm for these forces, so the settled tip is compared to 1e-2 mm and the
-joint angles to 1e-3 rad (the damped run, 2 s = 200 relaxation times of the slowest joint, has
-settled far below that).
+MuJoCo's contact is soft: it settles at a penetration of about f·(1 − d)/d·τ²/M_eff (module notes of
+:mod:`prbcas.planar.contact_mjcf`), and d = ``solimp``'s impedance is capped at 0.9999 by MuJoCo, τ
+at two time steps by stability, so with the export's defaults (1 kg/m links, τ = 0.2 ms) what is
+left is M_eff. Measured (MuJoCo 4.2): the settled tip is 1.7e-3 mm (wall, f = 0.024 N) and 4.4e-3 mm
+(post, f = 0.082 N) from the chain's equilibrium, the joints 2.2e-5 and 7.1e-5 rad; the same with
+half the time step, or twice the steps (the damped run has settled); 3.2e-4 and 7.3e-4 mm with ten
+times the link mass, 1.7e-2 mm and 7 mm with a tenth. The tolerances below (5e-3 mm, 1e-4 rad) are
+those of the defaults, and :func:`test_the_gap_is_mujocos_soft_contact` checks that a heavier
+member (a larger M_eff) closes it, as the estimate says.
 """
 
 from __future__ import annotations
@@ -28,8 +33,19 @@ def test_mujoco_settles_at_the_chain_contact_equilibrium(obstacle, wrench):
     free = MODEL.equilibrium(wrench)
     assert np.linalg.norm(free.tip[:2] - eq.tip[:2]) > 1.0  # the obstacle matters
     q, tip = settle(mjcf_with_obstacles(MODEL, [obstacle]), wrench, steps=20000)
-    assert np.abs(q - eq.phi).max() <= 1e-3
-    assert np.linalg.norm(tip - eq.tip[:2]) <= 1e-2
+    assert np.abs(q - eq.phi).max() <= 1e-4
+    assert np.linalg.norm(tip - eq.tip[:2]) <= 5e-3
+
+
+@pytest.mark.parametrize("obstacle, wrench", [(prbcas.Wall((0.0, 5.0), (0.0, -1.0)), [0.0, 0.05, 0.0]),
+                                              (prbcas.Point((30.0, 6.0), 1.0), [0.0, 0.1, 0.0])])
+def test_the_gap_is_mujocos_soft_contact(obstacle, wrench):
+    eq = chain_contact_equilibrium(MODEL, wrench, [obstacle])
+    gaps = []
+    for density in (1.0, 10.0):  # ten times the effective mass: the soft contact's penetration shrinks
+        _, tip = settle(mjcf_with_obstacles(MODEL, [obstacle], linear_density=density), wrench, steps=20000)
+        gaps.append(float(np.linalg.norm(tip - eq.tip[:2])))
+    assert gaps[1] <= 0.25 * gaps[0]
 
 
 def test_the_export_refuses_what_mujoco_cannot_collide():
