@@ -136,10 +136,10 @@ class _Problem:
         if not sol.success:
             return np.full(u.size, 1e3)
         res = []
-        for o, s, _lam, phi in contacts:
+        for (o, s, _lam, phi), (_, tip, _) in zip(contacts, plan):
             x, y, th = sol.shape([s])[0]
             res += [v / self.S if k < 2 else v for k, v in enumerate(_residual(self.obst[o], np.array([x, y]), phi))]
-            if s < self.S:
+            if not tip:  # a span contact keeps its tangency even where its arc is clipped to S (a fixed size)
                 res.append(float(np.cos(phi - th)))
         return np.array(res)
 

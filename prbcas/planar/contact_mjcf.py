@@ -2,7 +2,8 @@
 
 :func:`mjcf_with_obstacles` writes :func:`prbcas.to_mjcf` (mm units) with the links' capsules made
 collision geoms (``contype`` 1, ``conaffinity`` 0: the links do not touch each other) and the
-obstacles added to the world body (``contype`` 0, ``conaffinity`` 1):
+obstacles added to the world body (``contype`` 0, ``conaffinity`` 1, ``condim`` 1: frictionless, as
+prbcas's contact; MuJoCo's default has friction):
 
 * a :class:`~prbcas.obstacles.Wall` as a ``plane`` geom whose z axis is the wall's normal, moved
   by the capsule radius r against the normal: the capsule's surface touches it when its centreline
@@ -29,7 +30,7 @@ import numpy as np
 from ..io.mjcf import to_mjcf
 from ..obstacles import Circle, Point, Wall, check_obstacles
 
-__all__ = ["mjcf_with_obstacles"]
+__all__ = ["mjcf_with_obstacles", "settle", "settle_contacts"]
 
 
 def _num(v: float) -> str:
@@ -79,8 +80,8 @@ def mjcf_with_obstacles(model, obstacles, *, radius: float | None = None, solref
     world = root.find("worldbody")
     ref, imp = " ".join(_num(v) for v in solref), " ".join(_num(v) for v in solimp)
     for i, o in enumerate(obstacles):
-        attrs = {"name": f"obstacle_{i}", "contype": "0", "conaffinity": "1", "solref": ref, "solimp": imp,
-                 "rgba": "0.6 0.6 0.6 0.5"}
+        attrs = {"name": f"obstacle_{i}", "contype": "0", "conaffinity": "1", "condim": "1", "solref": ref,
+                 "solimp": imp, "rgba": "0.6 0.6 0.6 0.5"}  # condim 1: frictionless, as prbcas's contact
         if isinstance(o, Wall):
             n = o.unit_normal
             p = o.point - r * n
@@ -93,8 +94,8 @@ def mjcf_with_obstacles(model, obstacles, *, radius: float | None = None, solref
     return ET.tostring(root, encoding="unicode")
 
 
-def settle(mjcf: str, wrench, steps: int = 20000):
-    """Step the MJCF model from its unloaded pose under the tip ``wrench`` (mm, N, N·mm): (qpos, tip x, y)."""
+def _run(mjcf: str, wrench, steps: int):
+    """(model, data, tip site id) after ``steps`` steps from the unloaded pose under the tip ``wrench``."""
     import mujoco
 
     m = mujoco.MjModel.from_xml_string(mjcf)
@@ -108,4 +109,46 @@ def settle(mjcf: str, wrench, steps: int = 20000):
         mujoco.mj_applyFT(m, d, f, mz, d.site_xpos[sid].copy(), int(m.site_bodyid[sid]), d.qfrc_applied)
         mujoco.mj_step2(m, d)
     mujoco.mj_forward(m, d)
+    return m, d, sid
+
+
+def settle(mjcf: str, wrench, steps: int = 20000):
+    """Step the MJCF model from its unloaded pose under the tip ``wrench`` (mm, N, N·mm): (qpos, tip x, y)."""
+    _, d, sid = _run(mjcf, wrench, steps)
     return d.qpos.copy(), d.site_xpos[sid][:2].copy()
+
+
+def settle_contacts(mjcf: str, wrench, steps: int = 20000):
+    """:func:`settle`, and MuJoCo's contacts at the end: (qpos, tip x, y, contacts).
+
+    ``contacts`` is one ``(obstacle index, point (2,), force (2,))`` per obstacle touched: the force on the
+    member (N, the sum of that obstacle's contacts, from ``mujoco.mj_contactForce``) and its point,
+    the force-weighted mean of MuJoCo's contact points moved by the capsule radius onto the centreline.
+    """
+    import mujoco
+
+    m, d, sid = _run(mjcf, wrench, steps)
+    per: dict = {}
+    out6 = np.zeros(6)
+    for i in range(d.ncon):
+        c = d.contact[i]
+        g1, g2 = int(c.geom[0]), int(c.geom[1])
+        names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or "" for g in (g1, g2)]
+        k = 0 if names[0].startswith("obstacle_") else 1 if names[1].startswith("obstacle_") else None
+        if k is None:
+            continue
+        mujoco.mj_contactForce(m, d, i, out6)
+        frame = np.asarray(c.frame).reshape(3, 3)
+        on_geom2 = frame.T @ out6[:3]  # the force of geom1 on geom2, world frame
+        force = on_geom2 if k == 0 else -on_geom2  # on the member
+        normal = frame[0] if k == 0 else -frame[0]  # from the obstacle towards the member
+        r = float(m.geom_size[g2 if k == 0 else g1][0])  # the capsule radius
+        point = np.asarray(c.pos) + normal * (r + 0.5 * float(c.dist))
+        o = int(names[k].split("_")[1])
+        acc = per.setdefault(o, [np.zeros(2), np.zeros(2), 0.0])
+        w = float(np.linalg.norm(force[:2]))
+        acc[0] += w * point[:2]
+        acc[1] += force[:2]
+        acc[2] += w
+    contacts = [(o, acc[0] / max(acc[2], 1e-300), acc[1]) for o, acc in sorted(per.items())]
+    return d.qpos.copy(), d.site_xpos[sid][:2].copy(), contacts

@@ -7,7 +7,9 @@ left is M_eff. Measured (MuJoCo 4.2): the settled tip is 1.7e-3 mm (wall, f = 0.
 (post, f = 0.082 N) from the chain's equilibrium, the joints 2.2e-5 and 7.1e-5 rad; the same with
 half the time step, or twice the steps (the damped run has settled); 3.2e-4 and 7.3e-4 mm with ten
 times the link mass, 1.7e-2 mm and 7 mm with a tenth. The tolerances below (5e-3 mm, 1e-4 rad) are
-those of the defaults, and :func:`test_the_gap_is_mujocos_soft_contact` checks that a heavier
+those of the defaults (the contact points likewise, the contact forces to 2e-3 relative: measured
+3.7e-4 and 6.5e-4; the export's obstacles are frictionless, ``condim`` 1), and
+:func:`test_the_gap_is_mujocos_soft_contact` checks that a heavier
 member (a larger M_eff) closes it, as the estimate says.
 """
 
@@ -18,7 +20,7 @@ import pytest
 
 import prbcas
 from prbcas.planar.chain.contact import chain_contact_equilibrium
-from prbcas.planar.contact_mjcf import mjcf_with_obstacles, settle
+from prbcas.planar.contact_mjcf import mjcf_with_obstacles, settle, settle_contacts
 
 pytest.importorskip("mujoco")
 
@@ -32,9 +34,13 @@ def test_mujoco_settles_at_the_chain_contact_equilibrium(obstacle, wrench):
     assert eq.success and eq.contacts
     free = MODEL.equilibrium(wrench)
     assert np.linalg.norm(free.tip[:2] - eq.tip[:2]) > 1.0  # the obstacle matters
-    q, tip = settle(mjcf_with_obstacles(MODEL, [obstacle]), wrench, steps=20000)
+    q, tip, contacts = settle_contacts(mjcf_with_obstacles(MODEL, [obstacle]), wrench, steps=20000)
     assert np.abs(q - eq.phi).max() <= 1e-4
     assert np.linalg.norm(tip - eq.tip[:2]) <= 5e-3
+    (o, point, force), = contacts  # one obstacle touched, its contacts summed
+    c, = eq.contacts
+    assert o == 0 and np.linalg.norm(point - c.point) <= 5e-3  # the same soft-contact penetration
+    assert np.linalg.norm(force - c.force) <= 2e-3 * c.magnitude  # measured 3.7e-4 (wall), 6.5e-4 (post)
 
 
 @pytest.mark.parametrize("obstacle, wrench", [(prbcas.Wall((0.0, 5.0), (0.0, -1.0)), [0.0, 0.05, 0.0]),
