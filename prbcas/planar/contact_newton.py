@@ -7,7 +7,8 @@ away): the obstacle is what makes it stable. The continuum's own ladder
 solve of :mod:`prbcas.planar.contact` finds the equilibrium with the contact forces by Newton's
 method on ∇Π_h = 0 of the loaded collocation (:mod:`prbcas.planar.collocation_loads`), started from
 the previous shape (its θ at the new nodes), with a backtracking line search on ‖∇Π_h‖, and accepts
-it on the residual ‖∇Π_h‖∞ ≤ tol·(residual scale) and the mesh-resolution check.
+it on the residual ‖∇Π_h‖∞ ≤ tol·(residual scale) and the mesh-resolution check; a start already
+within tolerance still gets one Newton step (kept if it lowers the residual).
 """
 
 from __future__ import annotations
@@ -31,6 +32,18 @@ def _collocation(beam, mesh, w, point_loads, distributed):
     layout, p = one_load(beam.length, PLANAR, w, point_loads or None, distributed)
     col = discretise_loaded(beam, mesh, layout)
     return col, (np.asarray(w, dtype=float) if col.layout is None else p)
+
+
+def _polish(col, z, g, p):
+    """One full Newton step from a start already within tolerance, kept if it lowers ‖∇Π_h‖∞: the start
+    (the previous residual evaluation's shape) would otherwise be returned as it is, which leaves the
+    contact conditions a noise of the tolerance's size (about 1e-10·S) that depends on the history."""
+    try:
+        dz = -np.linalg.solve(np.asarray(col.hessian(z, p).full()), g)
+    except np.linalg.LinAlgError:
+        return z, g
+    g_new = np.asarray(col.gradient(z + dz, p)).ravel()
+    return (z + dz, g_new) if np.max(np.abs(g_new)) < np.max(np.abs(g)) else (z, g)
 
 
 def equilibrium_near(beam, w, mesh, point_loads, distributed, near: BeamSolution, options=None,
@@ -61,6 +74,8 @@ def equilibrium_near(beam, w, mesh, point_loads, distributed, near: BeamSolution
                 break
             t *= 0.5
         z, g = z + t * dz, g_new
+    if ok and it == 0:
+        z, g = _polish(col, z, g, p)
     status = Status.SUCCESS if ok else Status.MAX_ITERATIONS
     msg = f"Newton near the previous shape: |grad| = {np.max(np.abs(g)):.3g} N·mm after {it} iterations"
     Z, okv, st, used, messages = z[None, :].copy(), np.array([ok]), [status], ["newton"], [msg]
