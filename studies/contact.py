@@ -16,9 +16,19 @@ compressed catheter bows down onto the plaque (a second contact, in the span).
 * Base insertion: the catheter cut to inserted lengths S = 40 … 52 mm under fy = 0.02 N (continuum;
   the straight unloaded catheter leaves the vessel beyond S = 53.3 mm, which the contact solve refuses).
 
+* Convex obstacles and MuJoCo: a flat wall y = 8 mm (``prbcas.Wall``, normal −y) and a post of radius
+  1 mm at (25, 3) (its bottom 2 mm above the unloaded catheter) under the tip force (fy/2, fy), fy =
+  0.02 … 0.2 N (4 loads, quick 2): the tip is held by the wall, the post pushes the span down. The
+  continuum, the 10-DoF chain, and the chain's MJCF with the obstacles as geoms
+  (:func:`prbcas.planar.contact_mjcf.mjcf_with_obstacles`, its defaults) settled in MuJoCo
+  (:func:`~prbcas.planar.contact_mjcf.settle_contacts`; skipped with a notice without mujoco): contact
+  points, forces and tips. A lumen is concave, so the vessel case has no MuJoCo counterpart.
+
 Tables: ``contact_loads`` (per load and model: tip, contact arc and force), ``contact_errors`` (per
-DoF: the largest tip error /S and contact force error /|f| over the loads), ``contact_insertion``.
-Figure ``contact_vessel.png``: shapes in the vessel, and the PRB errors against DoF.
+DoF: the largest tip error /S and contact force error /|f| over the loads), ``contact_insertion``,
+``contact_convex`` (per load and model: tip, contact point and force per obstacle).
+Figures ``contact_vessel.png``: shapes in the vessel, and the PRB errors against DoF;
+``contact_convex.png``: the three models against the wall and the post.
 
 Run ``python -m studies.contact [--quick] [--out DIR]``.
 """
@@ -183,6 +193,114 @@ def plotting_circle(center, radius):
     return Disc(tuple(center), radius, color="0.35", label="plaque (round post)")
 
 
+CONVEX_WALL = dict(point=(0.0, 8.0), normal=(0.0, -1.0))
+CONVEX_POST = dict(center=(25.0, 3.0), radius=1.0)
+
+
+def convex_obstacles() -> list:
+    """The wall and the post of the convex case (module notes)."""
+    return [prbcas.Wall(CONVEX_WALL["point"], CONVEX_WALL["normal"]),
+            prbcas.Point(CONVEX_POST["center"], CONVEX_POST["radius"])]
+
+
+def convex_loads(quick: bool) -> np.ndarray:
+    """The convex case's tip wrenches (fy/2, fy, 0) (N)."""
+    fy = np.array([0.02, 0.2]) if quick else np.array([0.02, 0.05, 0.1, 0.2])
+    return np.column_stack([fy / 2, fy, np.zeros_like(fy)])
+
+
+def per_obstacle_point(contacts, o: int):
+    """(force-weighted point (2,), total force (2,)) of the ``(obstacle, point, force)`` triples on ``o``."""
+    cs = [(p, f) for k, p, f in contacts if k == o]
+    if not cs:
+        return np.full(2, np.nan), np.full(2, np.nan)
+    w = np.array([np.linalg.norm(f) for _, f in cs]) + 1e-300
+    return np.average([p for p, _ in cs], axis=0, weights=w), sum(f for _, f in cs)
+
+
+def convex_case(beam, model, quick: bool, progress: bool):
+    """The convex case: per load, {"continuum", "chain", "mujoco"}: (ok, tip (2,), [(o, point, force)], pose)
+    (``mujoco`` None without mujoco); pose: the continuum's solution, the chain's joint angles."""
+    try:
+        import mujoco  # noqa: F401
+
+        from prbcas.planar.contact_mjcf import mjcf_with_obstacles, settle_contacts
+        xml = mjcf_with_obstacles(model, convex_obstacles())
+    except ImportError:
+        C.say(progress, "[contact] mujoco is not installed (the robotics extra): the MuJoCo comparison is skipped")
+        xml = None
+    obst, out, prev_c, prev_e = convex_obstacles(), [], None, None
+    for w in convex_loads(quick):
+        c = prbcas.solve_beam(beam, w, obstacles=obst, guess=prev_c)
+        start = prev_e.phi if prev_e is not None else chain_pose(model, c) if c.success else None
+        e = chain_contact_equilibrium(model, w, obst, guess=start)
+        prev_c, prev_e = (c if c.success else prev_c), (e if e.success else prev_e)
+        row = {"continuum": (c.success, c.tip[:2], [(k.obstacle, k.point, k.force) for k in c.contacts], c),
+               "chain": (e.success, e.tip[:2], [(k.obstacle, k.point, k.force) for k in e.contacts], e.phi),
+               "mujoco": None}
+        if xml is not None:
+            q, tip, cs = settle_contacts(xml, w)
+            row["mujoco"] = (True, tip, cs, q)
+        out.append(row)
+    return out
+
+
+def convex_tables(res, quick: bool, res_dir):
+    """Write ``contact_convex``; return the largest differences (mm, relative force) chain − continuum and
+    MuJoCo − chain over the loads."""
+    rows, diff = [], {"chain_vs_continuum": [], "mujoco_vs_chain": []}
+    for w, row in zip(convex_loads(quick), res):
+        for name, r in row.items():
+            if r is None:
+                continue
+            cells = [name, w[1], bool(r[0]), *r[1]]
+            for o in range(2):
+                pt, f = per_obstacle_point(r[2], o)
+                cells += [*pt, *f]
+            rows.append(cells)
+        for key, (a, b) in (("chain_vs_continuum", ("chain", "continuum")), ("mujoco_vs_chain", ("mujoco", "chain"))):
+            if row[a] is None or not (row[a][0] and row[b][0]):
+                continue
+            pts = [per_obstacle_point(row[a][2], o) + per_obstacle_point(row[b][2], o) for o in range(2)]
+            diff[key].append([np.linalg.norm(row[a][1] - row[b][1]),
+                              max(np.linalg.norm(p1 - p2) for p1, _, p2, _ in pts),
+                              max(np.linalg.norm(f1 - f2) / np.linalg.norm(f2) for _, f1, _, f2 in pts)])
+    head = ["model", "fy (N) (fx = fy/2)", "success", "tip x (mm)", "tip y (mm)", "wall: x (mm)", "wall: y (mm)",
+            "wall: fx (N)", "wall: fy (N)", "post: x (mm)", "post: y (mm)", "post: fx (N)", "post: fy (N)"]
+    T.write_table(res_dir, "contact_convex", head, rows,
+                  "Contact: the catheter against a wall and a post: continuum, 10-DoF chain, MuJoCo (the chain's MJCF)")
+    return {k: (dict(zip(["tip_mm", "point_mm", "force_rel"], np.max(v, axis=0).tolist())) if v else None)
+            for k, v in diff.items()}
+
+
+def convex_figure(beam, model, res, loads, fig_dir):
+    fig, ax = plotting.figure(1, 1, aspect=0.5)
+    wall, post = convex_obstacles()
+    ax.axhline(wall.point[1], color="0.5", lw=2, label="wall")
+    disc = plotting_circle(post.center, post.radius)
+    disc.set_label("post")
+    ax.add_patch(disc)
+    s = np.linspace(0, beam.length, 200)
+    for j, q in enumerate(sorted({0, len(res) - 1})):
+        col, row = plotting.series_color(j), res[q]
+        xy = row["continuum"][3].shape(s)
+        ax.plot(xy[:, 0], xy[:, 1], "-", color=col, lw=1.6, label=f"continuum, fy = {loads[q][1]:.3g} N")
+        jts = model.joints(row["chain"][3])
+        ax.plot(jts[:, 0], jts[:, 1], "--", color=col, lw=1.0, marker=".", ms=4,
+                label="10-DoF chain" if j == 0 else None)
+        if row["mujoco"] is not None:
+            jm = model.joints(row["mujoco"][3])
+            ax.plot(jm[:, 0], jm[:, 1], "x", color=col, ms=5, label="MuJoCo (the chain's MJCF)" if j == 0 else None)
+        for _, p, f in row["continuum"][2]:
+            ax.arrow(*p, *(np.asarray(f) * 40.0), color=col, width=0.12, length_includes_head=True)
+    ax.set_aspect("equal")
+    ax.set_ylim(-1.5, 9.5)
+    plotting.label(ax, "x", "mm", "y", "mm")
+    ax.set_title("catheter against a wall and a post (arrows: contact forces, 40 mm/N)", fontsize=9)
+    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(0.0, 0.62))
+    return C.save_figure(fig, fig_dir / "contact_convex.png")
+
+
 def main(quick: bool = False, progress: bool = True) -> dict:
     """Run the contact study; write its tables and figure; return a summary dict."""
     res_dir, fig_dir = C.output_dirs(quick)
@@ -212,12 +330,17 @@ def main(quick: bool = False, progress: bool = True) -> dict:
     T.write_table(res_dir, "contact_insertion", ["inserted S (mm)", "success", "tip x (mm)", "tip y (mm)",
                                                  "contact arc (mm)", "contact force (N)"], ins,
                   "Contact: base insertion into the vessel under fy = 0.02 N (continuum)")
+    with C.timed(timing, "convex"):
+        conv = convex_case(beam, models[max(DOFS)], quick, progress)
+        convex_diff = convex_tables(conv, quick, res_dir)
     with C.timed(timing, "figure"):
         figure(beam, F, cont, chains, models, err, fig_dir)
+        convex_figure(beam, models[max(DOFS)], conv, convex_loads(quick), fig_dir)
     summary = {"study": "contact", "quick": quick, "tip_forces_N": F.tolist(), "dofs": list(DOFS),
                "continuum_failed": int(sum(not c.success for c in cont)),
                "chain_failed": {n: int(sum(not e.success for e in eqs)) for n, eqs in chains.items()},
                "errors": {str(n): e for n, e in err.items()}, "insertion": ins, "timing_s": timing,
+               "convex": convex_diff,
                "fit_warnings": [str(w.message) for w in caught]}
     C.write_json(res_dir / f"{NAME}.json", summary)
     C.say(progress, f"[contact] done in {sum(timing.values()):.1f} s; tip error "
