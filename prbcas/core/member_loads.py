@@ -31,8 +31,8 @@ from numpy.polynomial import legendre as npleg
 from .checks import real_array
 from .profiles.profile import as_profile, check_profile, evaluate_profile
 
-__all__ = ["AlongMember", "LoadKind", "PLANAR", "SPATIAL", "LoadLayout", "STANDARD_GRAVITY", "one_load",
-           "parse_distributed", "parse_point_loads", "weight_per_length"]
+__all__ = ["AlongMember", "CarriesLoadsAlong", "LoadKind", "PLANAR", "SPATIAL", "LoadLayout", "STANDARD_GRAVITY",
+           "one_load", "parse_distributed", "parse_point_loads", "weight_per_length"]
 
 #: Standard gravity (m/s²).
 STANDARD_GRAVITY = 9.80665
@@ -371,3 +371,20 @@ class AlongMember:
     def point_loads(self) -> dict:
         """{arc: (N, c) read-only wrenches}."""
         return {float(s): self.values[:, j] for j, s in enumerate(self.arcs)}
+
+
+class CarriesLoadsAlong:
+    """The loads-along-the-member views of a load set that holds an :class:`AlongMember` as ``along``
+    (:class:`prbcas.LoadSet`, :class:`prbcas.spatial.SpatialLoadSet`)."""
+
+    along: AlongMember
+
+    @property
+    def point_loads(self) -> dict:
+        """{arc s (mm): (N, c) point wrenches, one row per load}; empty for tip loads only."""
+        return self.along.point_loads()
+
+    @property
+    def distributed(self):
+        """The distributed force's coefficients (N, nf) (N/mm, or 1 for a profile component), or None."""
+        return self.along.coefficients

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..core.checks import check_load_count, value_range, wrench_rows
 from ..core.limits import MAX_LOADS
-from ..core.member_loads import PLANAR, STANDARD_GRAVITY, AlongMember, weight_per_length
+from ..core.member_loads import PLANAR, STANDARD_GRAVITY, AlongMember, CarriesLoadsAlong, weight_per_length
 
 __all__ = ["LoadSet", "MAX_LOADS", "gravity_load", "value_range", "wrench_rows"]
 
@@ -45,7 +45,7 @@ def gravity_load(beam, direction=(0.0, -1.0), g: float = STANDARD_GRAVITY, linea
     return float(q[0]), float(q[1])
 
 
-class LoadSet:
+class LoadSet(CarriesLoadsAlong):
     """N loads: tip wrenches, one per row [fx, fy, m] in N, N and N·mm, and loads along the member.
 
     Parameters
@@ -79,16 +79,6 @@ class LoadSet:
         self._w = wrench_rows(wrenches.wrenches if isinstance(wrenches, LoadSet) else wrenches,
                               ("fx", "fy", "m"), "(N, N, N·mm)")
         self.along = AlongMember(PLANAR, self._w.shape[0], point_loads, distributed)
-
-    @property
-    def point_loads(self) -> dict:
-        """{arc s (mm): (N, 3) point wrenches}; empty for tip loads only."""
-        return self.along.point_loads()
-
-    @property
-    def distributed(self):
-        """The distributed force's coefficients (N, 2) (N/mm, or 1 for a profile component), or None."""
-        return self.along.coefficients
 
     @property
     def wrenches(self) -> np.ndarray:

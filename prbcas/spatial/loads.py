@@ -14,7 +14,7 @@ import numpy as np
 
 from ..core.checks import check_load_count, value_range, wrench_rows
 from ..core.limits import MAX_LOADS
-from ..core.member_loads import SPATIAL, AlongMember
+from ..core.member_loads import SPATIAL, AlongMember, CarriesLoadsAlong
 from ..planar.loads import LoadSet
 
 COLUMNS = ("fx", "fy", "fz", "mx", "my", "mz")
@@ -38,7 +38,7 @@ def sphere_directions(count: int) -> np.ndarray:
     return np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
 
 
-class SpatialLoadSet:
+class SpatialLoadSet(CarriesLoadsAlong):
     """N spatial loads: tip wrenches, one per row [fx, fy, fz, mx, my, mz] (N, N·mm), and loads along the rod.
 
     Parameters
@@ -74,16 +74,6 @@ class SpatialLoadSet:
                              "LoadSet with SpatialLoadSet.from_planar")
         self._w = wrench_rows(wrenches, COLUMNS, "(N, N·mm)")
         self.along = AlongMember(SPATIAL, self._w.shape[0], point_loads, distributed)
-
-    @property
-    def point_loads(self) -> dict:
-        """{arc s (mm): (N, 6) point wrenches}; empty for tip loads only."""
-        return self.along.point_loads()
-
-    @property
-    def distributed(self):
-        """The distributed force's coefficients (N, 3), or None."""
-        return self.along.coefficients
 
     @property
     def wrenches(self) -> np.ndarray:
