@@ -47,8 +47,9 @@ import json
 import numpy as np
 
 from ..core.options import ChainOptions
-from ..planar.chain.equilibrium import Candidate, candidate, check_branch, outcomes, pick_branch
+from ..planar.chain.equilibrium import Candidate, candidate, check_branch
 from ..planar.chain.newton import CHAIN_RAMP, STEP_ITERATIONS, follow_path, settle
+from .chain_branches import TipLoads, branch_rules
 from .chain_functions import spatial_chain_functions, spatial_chain_newton
 from .chain_loads import loaded_equilibrium
 from .equilibrium import SpatialEquilibrium
@@ -231,38 +232,7 @@ class SpatialPRBModel:
             raise ValueError(f"options must be a prbcas.ChainOptions, got {type(options).__name__}")
         branch = check_branch(branch)
         W, single = self._wrenches(w)
-        N, m, phi0 = W.shape[0], self.n_coordinates, self.phi0.ravel()
-        force = ~np.any(W[:, 3:] != 0, axis=1)
-        if branch == "lowest-energy" and not force.all():
-            raise ValueError("branch='lowest-energy' needs pure tip forces: a dead moment in 3D has no potential")
-        G = None if guess is None else np.asarray(guess, dtype=float)
-        if G is not None:
-            if G.size != N * m:
-                raise ValueError(f"guess must hold {N} configuration(s) of shape ({self.dof}, 3), got shape {G.shape}")
-            G = np.where(np.isfinite(G.reshape(N, m)), G.reshape(N, m), phi0[None])
-        start = np.repeat(phi0[None], N, axis=0) if G is None else G
-        cands = [self._candidate(np.arange(N), self._newton(start, W, options), W, options)]
-        again = np.ones(N, bool) if G is None or branch == "lowest-energy" else ~cands[0].ok | force
-        cands.append(self._continued(np.flatnonzero(again), W, None, None, options))
-        if branch == "history" and G is not None:
-            bad = np.flatnonzero(~cands[0].ok)  # the guess's state, settled under the wrench holding it:
-            Wg = self.estimate_wrench(G[bad].reshape(-1, self.dof, 3)).reshape(-1, 6) if bad.size else W[bad]
-            Qg = self._settle(G[bad], Wg, options, options.max_iter) if bad.size else G[bad]
-            held = self._accepted(Qg, Wg, options)
-            cands.append(self._continued(bad[held], W, Qg[held], Wg[held], options))
-        order = (0, 1) if branch == "lowest-energy" else (1, 0) if G is None else (0, 2, 1)
-        pick = pick_branch(cands, order, branch, 1e-9 * float(self.stiffness.max()), start)
-        Q, res = pick.Z, self._residuals(pick.Z, W)
-        ok = np.isfinite(res) & (res <= options.residual_tol)
-        stable = ok & self._stable(np.where(np.isfinite(Q), Q, 0.0), W)
-        status, messages = outcomes(pick.chosen, cands, ok, G is not None, continuation_is_success=False)
-        p, R = self.tip(Q.reshape(N, self.dof, 3)) if N > 1 else tuple(a[None] for a in self.tip(Q[0]))
-        out = SpatialEquilibrium(Q.reshape(N, self.dof, 3), p, R, ok, stable, res, status, messages, single,
-                                 self._energy(Q, W, p))
-        out.lower_energy_known = bool(pick.lower_energy_known[0]) if single else pick.lower_energy_known
-        out.lower_energy = float(pick.lower_energy[0]) if single else pick.lower_energy
-        out.branch = branch
-        return out
+        return branch_rules(TipLoads(self, options), W, single, guess, branch)
 
     def _energy(self, Q, W, P) -> np.ndarray:
         """½ Σ k (φ − φ0)² − F·p̂ per load (N·mm); NaN where the load has a moment (no potential)."""

@@ -28,9 +28,10 @@ from numpy.polynomial import legendre as npleg
 from ..core.checks import real_array
 from ..core.member_loads import SPATIAL, AlongMember, LoadLayout, parse_point_loads
 from ..core.options import ChainOptions
-from ..planar.chain.equilibrium import Candidate, candidate, check_branch, outcomes, pick_branch
+from ..planar.chain.equilibrium import Candidate, candidate, check_branch
 from ..planar.chain.member_loads import GAUSS_NODES, chain_length, locate_arcs
 from ..planar.chain.newton import CHAIN_RAMP, STEP_ITERATIONS, follow_path, settle
+from .chain_branches import branch_rules
 from .equilibrium import SpatialEquilibrium
 from .loads import SpatialLoadSet
 from .rotations import BASE_FRAME, exp_so3, skew
@@ -167,6 +168,7 @@ class _Loaded:
     def __init__(self, model, options: ChainOptions):
         self.m, self.options, self.n = model, options, model.dof
         self.k_max = float(model.stiffness.max())
+        self.columns = 3 * self.n  # the per-segment forces; the moments follow
 
     def from_tip(self, W6):
         layout = LoadLayout(np.inf, SPATIAL)
@@ -189,6 +191,9 @@ class _Loaded:
         dq = Q - self.m.phi0.ravel()[None]
         V = 0.5 * np.sum(self.m.stiffness.ravel()[None] * dq * dq, axis=1) - _call(self.m, "work", Q, G)[:, 0]
         return np.where(np.any(G[:, 3 * self.n:] != 0, axis=1), np.nan, V)
+
+    def final_energy(self, Q, G, p):
+        return self.energy(Q, G)
 
     def accepted(self, Q, G):
         good = np.isfinite(Q).all(axis=1)
@@ -245,41 +250,4 @@ def loaded_equilibrium(model, w, guess=None, options: ChainOptions | None = None
         return model.equilibrium(w, guess, options, branch)
     sigma = chain_arcs(model)
     G = along.parameters(W) @ load_operator(along.layout(chain_length(sigma)), model.dof, sigma).T
-    return _solve(_Loaded(model, options), G, single, guess, branch)
-
-
-def _solve(L: _Loaded, G, single, guess, branch) -> SpatialEquilibrium:
-    """The branch rules of :meth:`prbcas.spatial.SpatialPRBModel.equilibrium` on the load rows G."""
-    model, N, m = L.m, G.shape[0], 3 * L.n
-    phi0 = model.phi0.ravel()
-    force = ~np.any(G[:, m:] != 0, axis=1)
-    if branch == "lowest-energy" and not force.all():
-        raise ValueError("branch='lowest-energy' needs pure forces: a dead moment in 3D has no potential")
-    Z = None if guess is None else np.asarray(guess, dtype=float)
-    if Z is not None:
-        if Z.size != N * m:
-            raise ValueError(f"guess must hold {N} configuration(s) of shape ({L.n}, 3), got shape {Z.shape}")
-        Z = np.where(np.isfinite(Z.reshape(N, m)), Z.reshape(N, m), phi0[None])
-    start = np.repeat(phi0[None], N, axis=0) if Z is None else Z
-    cands = [L.candidate(np.arange(N), L.newton(start, G), G)]
-    again = np.ones(N, bool) if Z is None or branch == "lowest-energy" else ~cands[0].ok | force
-    cands.append(L.continued(np.flatnonzero(again), G, None, None))
-    if branch == "history" and Z is not None:
-        bad = np.flatnonzero(~cands[0].ok)
-        Gg = L.from_tip(model.estimate_wrench(Z[bad].reshape(-1, L.n, 3)).reshape(-1, 6)) if bad.size else G[bad]
-        Qg = L.settle(Z[bad], Gg, L.options.max_iter) if bad.size else Z[bad]
-        held = L.accepted(Qg, Gg)
-        cands.append(L.continued(bad[held], G, Qg[held], Gg[held]))
-    order = (0, 1) if branch == "lowest-energy" else (1, 0) if Z is None else (0, 2, 1)
-    pick = pick_branch(cands, order, branch, 1e-9 * L.k_max, start)
-    Q, res = pick.Z, L.residuals(np.where(np.isfinite(pick.Z), pick.Z, 0.0), G)
-    ok = np.isfinite(res) & (res <= L.options.residual_tol)
-    stable = ok & L.stable(np.where(np.isfinite(Q), Q, 0.0), G)
-    status, messages = outcomes(pick.chosen, cands, ok, Z is not None, continuation_is_success=False)
-    p, R = model.tip(Q.reshape(N, L.n, 3)) if N > 1 else tuple(a[None] for a in model.tip(Q[0]))
-    out = SpatialEquilibrium(Q.reshape(N, L.n, 3), p, R, ok, stable, res, status, messages, single,
-                             L.energy(np.where(np.isfinite(Q), Q, 0.0), G))
-    out.lower_energy_known = bool(pick.lower_energy_known[0]) if single else pick.lower_energy_known
-    out.lower_energy = float(pick.lower_energy[0]) if single else pick.lower_energy
-    out.branch = branch
-    return out
+    return branch_rules(_Loaded(model, options), G, single, guess, branch)

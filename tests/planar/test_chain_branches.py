@@ -192,7 +192,7 @@ def test_branch_rule_is_checked(member):
     sm = SpatialPRBModel([5.0], [[1.0, 1.0, 1.0]], np.zeros((1, 3)))
     with pytest.raises(ValueError, match="branch must be one of"):
         sm.equilibrium(np.zeros(6), branch="history ")
-    with pytest.raises(ValueError, match="pure tip forces"):
+    with pytest.raises(ValueError, match="pure forces"):
         sm.equilibrium([0, 0, 0, 0, 0, 0.1], branch="lowest-energy")
 
 
