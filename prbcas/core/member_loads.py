@@ -31,7 +31,7 @@ from numpy.polynomial import legendre as npleg
 from .checks import real_array
 from .profiles.profile import as_profile, check_profile, evaluate_profile
 
-__all__ = ["AlongMember", "CarriesLoadsAlong", "LoadKind", "PLANAR", "SPATIAL", "LoadLayout", "STANDARD_GRAVITY",
+__all__ = ["LoadKind", "PLANAR", "SPATIAL", "LoadLayout", "STANDARD_GRAVITY",
            "one_load", "parse_distributed", "parse_point_loads", "weight_per_length"]
 
 #: Standard gravity (m/s²).
@@ -309,82 +309,3 @@ def one_load(length: float, kind: LoadKind, tip, point_loads=None, distributed=N
     shapes, coeffs = parse_distributed(distributed, kind)
     layout = LoadLayout(length, kind, arcs, shapes)
     return layout, layout.pack(tip, values, coeffs)
-
-
-class AlongMember:
-    """The loads along the member of a load set: point-wrench arcs and values, distributed force, per load.
-
-    Held by :class:`prbcas.LoadSet` and the spatial load set (whose rows are the tip wrenches). The arcs
-    are checked against the member's length when a solve builds the :class:`LoadLayout`
-    (:meth:`layout`).
-
-    Attributes
-    ----------
-    arcs : numpy.ndarray
-        Sorted distinct point-load arcs (P,), mm.
-    values : numpy.ndarray
-        Point wrenches (N, P, c), one row per load.
-    shapes : tuple or None
-        Shapes of the distributed force (numbers or profiles), None without one.
-    coefficients : numpy.ndarray or None
-        Distributed coefficients (N, nf): the uniform force per load, or 1 for a profile component.
-    """
-
-    def __init__(self, kind: LoadKind, count: int, point_loads=None, distributed=None):
-        self.kind, self.count = kind, count
-        self.arcs, self.values = parse_point_loads(point_loads, kind, np.inf, count=count)
-        self.shapes, self.coefficients = parse_distributed(distributed, kind, count)
-        for arr in (self.values, self.coefficients):
-            if arr is not None:
-                arr.setflags(write=False)
-
-    @property
-    def is_empty(self) -> bool:
-        """No point load and no distributed force."""
-        return self.arcs.size == 0 and self.shapes is None
-
-    def layout(self, length: float) -> LoadLayout:
-        """The :class:`LoadLayout` on a member of ``length`` (ValueError if an arc lies beyond it)."""
-        return LoadLayout(length, self.kind, self.arcs, self.shapes)
-
-    def parameters(self, tips: np.ndarray) -> np.ndarray:
-        """(N, n_params): each load's parameter vector [tip, point wrenches, coefficients]."""
-        parts = [np.asarray(tips, float), self.values.reshape(self.count, -1)]
-        if self.shapes is not None:
-            parts.append(self.coefficients)
-        return np.hstack(parts)
-
-    def subset(self, index) -> tuple:
-        """(point_loads mapping, distributed) of the selected loads, to build the subset's load set."""
-        points = {float(s): self.values[index, j] for j, s in enumerate(self.arcs)}
-        dist = None
-        if self.shapes is not None:
-            coeffs = self.coefficients[index]
-            dist = coeffs if all(isinstance(s, float) and s == 1.0 for s in self.shapes) else self._profiles(coeffs)
-        return (points or None), dist
-
-    def _profiles(self, coeffs):
-        if not np.all(coeffs == coeffs[:1]):  # pragma: no cover - profiles carry coefficient 1 for all loads
-            raise ValueError("a distributed profile with per-load coefficients cannot be subset")
-        return tuple(s if not isinstance(s, float) else s * c for s, c in zip(self.shapes, coeffs[0]))
-
-    def point_loads(self) -> dict:
-        """{arc: (N, c) read-only wrenches}."""
-        return {float(s): self.values[:, j] for j, s in enumerate(self.arcs)}
-
-
-class CarriesLoadsAlong:
-    """The loads-along-the-member views of a load set that holds an :class:`AlongMember` as ``along``
-    (:class:`prbcas.LoadSet`, :class:`prbcas.spatial.SpatialLoadSet`)."""
-
-    along: AlongMember
-
-    @property
-    def point_loads(self) -> dict:
-        """{arc s (mm): (N, c) point wrenches, one row per load}; empty for tip loads only."""
-        return self.along.point_loads()
-
-    @property
-    def distributed(self):
-        """The distributed force's coefficients (N, nf) (N/mm, or 1 for a profile component), or None."""
-        return self.along.coefficients

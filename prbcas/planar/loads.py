@@ -7,9 +7,10 @@ import numbers
 
 import numpy as np
 
+from ..core.along_member import AlongMember, CarriesLoadsAlong
 from ..core.checks import check_load_count, value_range, wrench_rows
 from ..core.limits import MAX_LOADS
-from ..core.member_loads import PLANAR, STANDARD_GRAVITY, AlongMember, CarriesLoadsAlong, weight_per_length
+from ..core.member_loads import PLANAR, STANDARD_GRAVITY, weight_per_length
 
 __all__ = ["LoadSet", "MAX_LOADS", "gravity_load", "value_range", "wrench_rows"]
 

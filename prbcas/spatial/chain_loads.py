@@ -25,8 +25,9 @@ import casadi as ca
 import numpy as np
 from numpy.polynomial import legendre as npleg
 
+from ..core.along_member import AlongMember
 from ..core.checks import real_array
-from ..core.member_loads import SPATIAL, AlongMember, LoadLayout, parse_point_loads
+from ..core.member_loads import SPATIAL, LoadLayout
 from ..core.options import ChainOptions
 from ..planar.chain.equilibrium import Candidate, candidate, check_branch
 from ..planar.chain.member_loads import GAUSS_NODES, chain_length, locate_arcs
@@ -127,20 +128,8 @@ def load_operator(layout: LoadLayout, n: int, sigma: np.ndarray, nodes: int = GA
 
 def _along(model, w, W, single, point_loads, distributed) -> AlongMember | None:
     """The loads along the rod of ``w`` (a SpatialLoadSet) or of ``point_loads``/``distributed``; None if none."""
-    given = point_loads is not None or distributed is not None
-    if isinstance(w, SpatialLoadSet):
-        if given:
-            raise ValueError("give the loads along the rod in the SpatialLoadSet or as point_loads/distributed, "
-                             "not both")
-        along = w.along
-    elif not given:
-        return None
-    elif single:
-        arcs, values = parse_point_loads(point_loads, SPATIAL, np.inf)
-        along = AlongMember(SPATIAL, 1, {float(s): v for s, v in zip(arcs, values)} or None, distributed)
-    else:
-        along = AlongMember(SPATIAL, W.shape[0], point_loads, distributed)
-    return None if along.is_empty else along
+    carried = w.along if isinstance(w, SpatialLoadSet) else None
+    return AlongMember.of_call(SPATIAL, carried, W.shape[0], single, point_loads, distributed, "SpatialLoadSet")
 
 
 def load_rows(model, layout: LoadLayout, P) -> np.ndarray:

@@ -12,9 +12,10 @@ import numbers
 
 import numpy as np
 
+from ..core.along_member import AlongMember, CarriesLoadsAlong
 from ..core.checks import check_load_count, value_range, wrench_rows
 from ..core.limits import MAX_LOADS
-from ..core.member_loads import SPATIAL, AlongMember, CarriesLoadsAlong
+from ..core.member_loads import SPATIAL
 from ..planar.loads import LoadSet
 
 COLUMNS = ("fx", "fy", "fz", "mx", "my", "mz")

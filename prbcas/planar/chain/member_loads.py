@@ -34,7 +34,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.polynomial import legendre as npleg
 
-from ...core.member_loads import PLANAR, AlongMember, LoadLayout, parse_point_loads
+from ...core.along_member import AlongMember
+from ...core.member_loads import PLANAR, LoadLayout
 from ..loads import LoadSet
 from .closed_form import ChainArrays, positive_pivots, reverse_cumsum, tridiagonal_ldl
 
@@ -225,20 +226,9 @@ def along_rows(model, wrench, W, single, point_loads, distributed):
     profiles of s). Several: the forms of :class:`prbcas.LoadSet` (a mapping arc → (N, 3) wrenches, an
     (N, 2) array or one pair for all).
     """
-    given = point_loads is not None or distributed is not None
-    if isinstance(wrench, LoadSet):
-        if given:
-            raise ValueError("give the loads along the member in the LoadSet or as point_loads/distributed, "
-                             "not both")
-        along = wrench.along
-    elif not given:
-        return None
-    elif single:
-        arcs, values = parse_point_loads(point_loads, PLANAR, np.inf)
-        along = AlongMember(PLANAR, 1, {float(s): v for s, v in zip(arcs, values)} or None, distributed)
-    else:
-        along = AlongMember(PLANAR, W.shape[0], point_loads, distributed)
-    if along.is_empty:
+    carried = wrench.along if isinstance(wrench, LoadSet) else None
+    along = AlongMember.of_call(PLANAR, carried, W.shape[0], single, point_loads, distributed, "LoadSet")
+    if along is None:
         return None
     sigma = chain_arcs(model)
     return load_rows(model, along.layout(chain_length(sigma)), along.parameters(W), sigma)
