@@ -31,7 +31,7 @@ from numpy.polynomial import legendre as npleg
 from .checks import real_array
 from .profiles.profile import as_profile, check_profile, evaluate_profile
 
-__all__ = ["LoadKind", "PLANAR", "SPATIAL", "LoadLayout", "STANDARD_GRAVITY",
+__all__ = ["fitted_scale", "LoadKind", "PLANAR", "SPATIAL", "LoadLayout", "STANDARD_GRAVITY",
            "one_load", "parse_distributed", "parse_point_loads", "weight_per_length"]
 
 #: Standard gravity (m/s²).
@@ -186,6 +186,20 @@ class LoadLayout:
             out[:, k] = (vals * gw[None, None, :]).sum(axis=(1, 2)) * h / 2.0
         return out
 
+    def select(self, P, tip: bool = True, points: bool = True, distributed: bool = True) -> np.ndarray:
+        """A copy of the parameter rows P (N, n_params) with the parts not selected (the tip wrench, the point
+        wrenches, the distributed coefficients) set to zero."""
+        c, n_pts = self.kind.size, self.arcs.size
+        P = np.array(P, dtype=float)
+        P[:, :c] *= tip
+        P[:, c:c * (1 + n_pts)] *= points
+        P[:, c * (1 + n_pts):] *= distributed
+        return P
+
+    def distributed_total(self, P) -> np.ndarray:
+        """‖∫₀^S q ds‖ (N) of each parameter row of P: the resultant of the distributed force alone."""
+        return np.linalg.norm(self.select(P, False, False, True) @ self.force_operator([0.0])[0].T, axis=1)
+
     def force_operator(self, s) -> np.ndarray:
         """A (len(s), nf, n_params) with the load part of the internal force n(s) = A(s) p.
 
@@ -301,6 +315,13 @@ def parse_distributed(distributed, kind: LoadKind, count: int | None = None):
         coeffs.append(float(v))
     coeffs = np.array(coeffs)
     return tuple(shapes), (coeffs if count is None else np.broadcast_to(coeffs, (count, nf)).copy())
+
+
+def fitted_scale(torques, rest) -> np.ndarray:
+    """Per row, the scale λ minimising ‖λ·torques − rest‖ (1 where ``torques`` vanish): how strongly a known load
+    pattern is read from joint torques, as the metrics' e_q reads the distributed force."""
+    den = (torques * torques).sum(axis=1)
+    return np.where(den > 0, (torques * rest).sum(axis=1) / np.where(den > 0, den, 1.0), 1.0)
 
 
 def one_load(length: float, kind: LoadKind, tip, point_loads=None, distributed=None):

@@ -87,6 +87,7 @@ import warnings
 
 import numpy as np
 
+from ..core.member_loads import fitted_scale
 from . import BatchSolution, Beam, Mesh
 from .chain import PRBModel
 from .chain.member_loads import chain_arcs, chain_length, load_torques
@@ -333,12 +334,7 @@ def _along(model: PRBModel, loads, wrench_estimate: str):
 def _along_torques(model: PRBModel, along, phi, *, tip: bool, points: bool, distributed: bool) -> np.ndarray:
     """Joint torques (N, n) at φ of the selected parts of the loads (tip wrench, point loads, distributed)."""
     layout, P, sigma = along
-    c, n_pts = 3, layout.arcs.size
-    P = np.array(P, dtype=float)
-    P[:, :c] *= tip
-    P[:, c:c * (1 + n_pts)] *= points
-    P[:, c * (1 + n_pts):] *= distributed
-    return np.atleast_2d(load_torques(model, phi, layout, P, sigma))
+    return np.atleast_2d(load_torques(model, phi, layout, layout.select(P, tip, points, distributed), sigma))
 
 
 def _distributed_error(model: PRBModel, along, wrench_estimate: str, phi_ik, eq, used, force_normaliser: str):
@@ -348,12 +344,7 @@ def _distributed_error(model: PRBModel, along, wrench_estimate: str, phi_ik, eq,
     phi, dphi, _ = _reading(model, wrench_estimate, phi_ik, eq, np.ones(len(phi_ik), bool))
     rest = model.stiffness * dphi - _along_torques(model, along, phi, tip=True, points=True, distributed=False)
     t_q = _along_torques(model, along, phi, tip=False, points=False, distributed=True)
-    den = (t_q * t_q).sum(axis=1)
-    lam = np.where(den > 0, (t_q * rest).sum(axis=1) / np.where(den > 0, den, 1.0), 1.0)
-    cols = slice(3 * (1 + layout.arcs.size), None)
-    P_q = np.zeros_like(P)
-    P_q[:, cols] = P[:, cols]
-    total = np.linalg.norm(P_q @ layout.force_operator([0.0])[0].T, axis=1)  # ‖∫₀^S q ds‖ per load (N)
+    lam, total = fitted_scale(t_q, rest), layout.distributed_total(P)
     err = (np.abs(lam - 1.0) * total)[used]
     norm = _pos_or_none(float(total.max() if force_normaliser == "max" else total.max() - total.min()))
     return _percent(err, norm), (float(err.mean()) if err.size else None), norm, lam * total

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..core.member_loads import fitted_scale
 from ..core.mesh import Mesh
 from ..planar.chain.member_loads import chain_length
 from .chain import SpatialPRBModel
@@ -124,12 +125,8 @@ def _along(model: SpatialPRBModel, loads) -> tuple:
 def _along_torques(model: SpatialPRBModel, along, phi, *, tip: bool, points: bool, distributed: bool) -> np.ndarray:
     """Joint torques (N, n, 3) at φ of the selected parts of the loads (tip wrench, point wrenches, distributed)."""
     layout, P = along
-    c, n_pts = 6, layout.arcs.size
-    P = np.array(P, dtype=float)
-    P[:, :c] *= tip
-    P[:, c:c * (1 + n_pts)] *= points
-    P[:, c * (1 + n_pts):] *= distributed
-    return np.asarray(load_torques(model, phi, layout, P)).reshape(-1, model.dof, 3)
+    return np.asarray(load_torques(model, phi, layout, layout.select(P, tip, points, distributed))).reshape(
+        -1, model.dof, 3)
 
 
 def _distributed_error(model: SpatialPRBModel, along, phi) -> tuple:
@@ -140,12 +137,7 @@ def _distributed_error(model: SpatialPRBModel, along, phi) -> tuple:
     rest = (model.stiffness[None] * (phi - model.phi0[None])
             - _along_torques(model, along, phi, tip=True, points=True, distributed=False)).reshape(N, -1)
     t_q = _along_torques(model, along, phi, tip=False, points=False, distributed=True).reshape(N, -1)
-    den = (t_q * t_q).sum(axis=1)
-    lam = np.where(den > 0, (t_q * rest).sum(axis=1) / np.where(den > 0, den, 1.0), 1.0)
-    cols = slice(6 * (1 + layout.arcs.size), None)
-    P_q = np.zeros_like(P)
-    P_q[:, cols] = P[:, cols]
-    total = np.linalg.norm(P_q @ layout.force_operator([0.0])[0].T, axis=1)  # ‖∫₀^S q ds‖ per load (N)
+    lam, total = fitted_scale(t_q, rest), layout.distributed_total(P)
     q_max = float(total.max())
     e_q = 100 * float((np.abs(lam - 1.0) * total).mean()) / q_max if q_max > 0 else None
     return e_q, q_max, lam * total
