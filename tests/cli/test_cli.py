@@ -9,29 +9,12 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 import pytest
+from small_configs import SMALL
 
 import prbcas
 from prbcas import PRBModel, cli, fit_prb, solve_beam, solve_beams
 from prbcas.io.config import load_config
 from prbcas.planar.metrics import ERROR_KEYS
-
-SMALL = """\
-[beam]
-name = "small tube"
-length = 27.0
-EI = "71000*pi*(0.406**4 - 0.203**4)/64"
-curvature = "1/27"
-[loads]
-kind = "polar"
-f = [0.0, 0.0075, 3]
-psi = [0.0, 6.283185307179586, 5]
-m = [0.0, 0.2, 3]
-[prb]
-dof = [3, 4]
-[mesh]
-intervals = 8
-degree = 4
-"""
 
 
 def run(*args, cwd=None):

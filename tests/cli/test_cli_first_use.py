@@ -3,6 +3,7 @@
 import tomllib
 
 from paths import REPO
+from small_configs import SMALL
 
 
 def test_the_dev_extra_installs_the_readme_development_tools():
@@ -144,25 +145,6 @@ def test_export_mjcf_options_are_refused_where_they_do_not_apply(tmp_path, capsy
 
 
 # -- item 9: `prbcas fit --plot` ------------------------------------------------------------------------------
-SMALL = """\
-[beam]
-name = "small tube"
-length = 27.0
-EI = "71000*pi*(0.406**4 - 0.203**4)/64"
-curvature = "1/27"
-[loads]
-kind = "polar"
-f = [0.0, 0.0075, 3]
-psi = [0.0, 6.283185307179586, 5]
-m = [0.0, 0.2, 3]
-[prb]
-dof = [3, 4]
-[mesh]
-intervals = 8
-degree = 4
-"""
-
-
 def test_fit_plot_writes_one_png_per_dof_beside_the_models(tmp_path, capsys):
     from prbcas import cli
 
