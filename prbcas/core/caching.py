@@ -7,15 +7,27 @@ once. The cache is never pickled: worker processes rebuild CasADi Functions from
 
 from __future__ import annotations
 
+#: Discretisations kept per member for layouts of loads along it (the newest; one per layout of arcs).
+LAYOUTS_KEPT = 16
+
 
 class DerivedCache:
     """Mixin: ``cached(key, build)`` returns the object stored under ``key``, built by ``build()`` once."""
 
-    def cached(self, key, build):
-        """The object stored under ``key``, built by ``build()`` on first use and kept."""
+    def cached(self, key, build, keep: int | None = None):
+        """The object stored under ``key``, built by ``build()`` on first use and kept.
+
+        With ``keep``, the key's group (its first element) holds at most ``keep`` objects, the oldest built
+        being let go first: for families without bound, such as the discretisations of a member under
+        ever new load arcs (a contact sliding along a sweep), whose every layout is a new key.
+        """
         store = self.__dict__.setdefault("_derived", {})
         value = store.get(key)
         if value is None:
+            if keep is not None:
+                group = [k for k in store if isinstance(k, tuple) and k[:1] == key[:1]]
+                for old in group[:max(0, len(group) - keep + 1)]:  # dicts keep insertion order: oldest first
+                    del store[old]
             value = store[key] = build()
         return value
 

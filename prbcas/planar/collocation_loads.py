@@ -25,6 +25,7 @@ import casadi as ca
 import numpy as np
 from numpy.polynomial import legendre as npleg
 
+from ..core.caching import LAYOUTS_KEPT
 from ..core.member_loads import LoadLayout
 from ..core.profiles.profile import check_at_points
 from .collocation import Collocation
@@ -257,4 +258,5 @@ def discretise_loaded(beam: Beam, mesh, layout: LoadLayout) -> Collocation:
     mesh = mesh or Mesh()
     if not isinstance(mesh, Mesh):
         raise ValueError(f"mesh must be a prbcas.Mesh, got {type(mesh).__name__}")
-    return beam.cached(("collocation", mesh, layout.key()), lambda: LoadedCollocation(beam, mesh, layout))
+    return beam.cached(("loaded collocation", mesh, layout.key()), lambda: LoadedCollocation(beam, mesh, layout),
+                       keep=LAYOUTS_KEPT)

@@ -29,7 +29,7 @@ import casadi as ca
 import numpy as np
 from numpy.polynomial import legendre as npleg
 
-from ..core.caching import DerivedCache
+from ..core.caching import LAYOUTS_KEPT, DerivedCache
 from ..core.member_loads import LoadLayout
 from ..core.mesh import Mesh
 from .collocation import collocation_coefficients, lagrange_basis
@@ -237,4 +237,5 @@ def discretise_loaded_rod(rod: Rod, mesh: Mesh | None, layout: LoadLayout) -> Lo
     mesh = mesh or Mesh()
     if not isinstance(mesh, Mesh):
         raise ValueError(f"mesh must be a prbcas.Mesh, got {type(mesh).__name__}")
-    return rod.cached(("loaded collocation", mesh, layout.key()), lambda: LoadedRodCollocation(rod, mesh, layout))
+    return rod.cached(("loaded collocation", mesh, layout.key()), lambda: LoadedRodCollocation(rod, mesh, layout),
+                      keep=LAYOUTS_KEPT)
