@@ -30,6 +30,7 @@ from ..core.status import Status
 from ..obstacles import Point, Wall, check_obstacles
 from .collocation import discretise
 from .contact_detect import ContactGuess, detect
+from .contact_line import line_plans, line_pulls, line_states, line_summary
 from .contact_newton import equilibrium_near
 from .solution import BeamSolution
 from .solve import solve_beam as _solve_beam
@@ -43,8 +44,11 @@ PENETRATION_TOL = 1e-9
 @dataclass
 class Contact:
     """One contact: the obstacle (index and object), arc ``s`` (mm), ``force`` on the member (N, base
-    frame), ``point`` on the centreline (mm); ``kind`` "point", "tip" or "line" (a discrete force of a
-    line contact at a check arc)."""
+    frame), ``point`` on the centreline (mm); ``kind`` "point", "tip" or "line". A line contact
+    (:mod:`prbcas.planar.contact_line`) has ``s`` = s_a and ``point`` = r(s_a), ``force`` its resultant,
+    ``interval`` (s_a, s_b), ``end_forces`` (the point forces at s_a and s_b, N) and ``distribution``
+    (λ(s), N/mm, a function of arcs); a line contact left unrefined is one Contact per check arc, its
+    discrete force, without these."""
 
     obstacle: int
     s: float
@@ -52,6 +56,14 @@ class Contact:
     point: np.ndarray
     kind: str
     body: object = field(default=None, repr=False)
+    interval: tuple | None = None
+    end_forces: tuple | None = field(default=None, repr=False)
+    distribution: object = field(default=None, repr=False)
+
+    @property
+    def resultant(self) -> np.ndarray:
+        """The contact's total force on the member (N): ``force``."""
+        return self.force
 
     @property
     def magnitude(self) -> float:
@@ -92,9 +104,10 @@ def _residual(o, r, phi):
 class _Problem:
     """The unknowns u (scaled) of the point contacts and the solve behind a residual evaluation."""
 
-    def __init__(self, beam, wrench, obstacles, fixed, mesh, options, point_loads, distributed):
+    def __init__(self, beam, wrench, obstacles, fixed, mesh, options, point_loads, distributed, lines=()):
         self.beam, self.w, self.obst, self.mesh, self.options = beam, wrench, obstacles, mesh, options
         self.fixed, self.user, self.distributed = fixed, list(point_loads or []), distributed
+        self.lines = list(lines)  # exact line contacts (LinePlan), their unknowns after the point contacts'
         self.S = beam.length
         self.last = self.near = None
 
@@ -105,15 +118,16 @@ class _Problem:
         out += [(s, lam * np.cos(phi), lam * np.sin(phi), 0.0) for _, s, lam, phi in contacts]
         return out
 
-    def solve(self, contacts):
-        """The equilibrium under the loads of ``contacts``: the continuum's own solve without contact forces,
-        else Newton from the last shape (:func:`prbcas.planar.contact_newton.equilibrium_near`)."""
-        loads = self.loads(contacts)
+    def solve(self, contacts, states=()):
+        """The equilibrium under the loads of ``contacts`` (and line ``states``): the continuum's own solve
+        without contact forces, else Newton from the last shape (:func:`.contact_newton.equilibrium_near`)."""
+        loads = self.loads(contacts) + [p for st in states for p in st.point_loads]
         if len(loads) == len(self.user):
             sol = _solve_beam(self.beam, self.w, self.mesh, options=self.options, point_loads=loads or None,
                               distributed=self.distributed)
         else:
-            sol = equilibrium_near(self.beam, self.w, self.mesh, loads, self.distributed, self.near, self.options)
+            sol = equilibrium_near(self.beam, self.w, self.mesh, loads, self.distributed, self.near, self.options,
+                                   reactions=[st.reaction for st in states])
             if sol.success:
                 self.near = sol
         self.last = sol
@@ -130,12 +144,18 @@ class _Problem:
                 i += 3
         return out
 
+    def states(self, u, plan, contacts):
+        """The line contacts' states at their part of u (after the point contacts' unknowns)."""
+        n = sum(2 if tip else 3 for _, tip, _ in plan)
+        return line_states(self.lines, u[n:], self.w, self.loads(contacts))
+
     def residual(self, u, plan):
         contacts = self.unpack(u, plan)
-        sol = self.solve(contacts)
+        states = self.states(u, plan, contacts)
+        sol = self.solve(contacts, states)
         if not sol.success:
             return np.full(u.size, 1e3)
-        res = []
+        res = [v for ln, st in zip(self.lines, states) for v in ln.residual(sol, st)]
         for (o, s, _lam, phi), (_, tip, _) in zip(contacts, plan):
             x, y, th = sol.shape([s])[0]
             res += [v / self.S if k < 2 else v for k, v in enumerate(_residual(self.obst[o], np.array([x, y]), phi))]
@@ -222,28 +242,35 @@ def solve_contact(beam, wrench, obstacles, mesh=None, options=None, point_loads=
     return _refined(ctx, z, guesses, near)
 
 
-def _refined(ctx, z, guesses, near) -> ContactSolution:
-    """The contacts of ``guesses`` solved exactly (point contacts) or kept discrete (line contacts), from
-    the shape z on the base collocation and the solution ``near``; pulling contacts released."""
+def _refined(ctx, z, guesses, near, exact: bool = True) -> ContactSolution:
+    """The contacts of ``guesses`` solved exactly (point contacts, and line contacts where
+    :mod:`prbcas.planar.contact_line` can: else, or if that fails, kept discrete), from the shape z on the
+    base collocation and the solution ``near``; pulling point contacts released."""
     beam, obstacles, base, mesh, options, point_loads, distributed, tol = ctx
     col = base.collocation
     lines = [g for g in guesses if g.line]
+    shape_at = lambda s: col.shape(z, [s])[0, 0]  # noqa: E731
+    w = np.asarray(base.wrench, dtype=float)
+    plans = line_plans(lines, obstacles, shape_at, beam, w, point_loads, distributed) if exact else None
+    if lines and plans is None and exact:
+        return _refined(ctx, z, guesses, near, exact=False)
     fixed = []
-    for g in lines:  # a line contact: the discrete forces at its check arcs
+    for g in (lines if plans is None else []):  # a line contact left discrete: the forces at its check arcs
         pts = col.shape(z, g.arcs)[0]
         normals = obstacles[g.obstacle].normal(pts)
         fixed += [(float(s), lam * n) for s, lam, n in zip(g.arcs, g.forces, normals)]
-    prob = _Problem(beam, np.asarray(base.wrench, dtype=float), obstacles, fixed, mesh, options, point_loads,
-                    distributed)
+    prob = _Problem(beam, w, obstacles, fixed, mesh, options, point_loads, distributed, plans or ())
     prob.near = near
     points = [g for g in guesses if not g.line]
-    shape_at = lambda s: col.shape(z, [s])[0, 0]  # noqa: E731
+    states = []
     for _round in range(4):
         plan, u0 = _start(points, obstacles, shape_at, beam.length)
-        if plan:
+        u0 = np.concatenate([u0] + [ln.u0 for ln in prob.lines])
+        if u0.size:
             x = _root(prob, u0, plan)
             contacts = prob.unpack(x, plan)
-            sol = prob.solve(contacts)
+            states = prob.states(x, plan, contacts)
+            sol = prob.solve(contacts, states)
             converged = sol.success and float(np.max(np.abs(prob.residual(x, plan)))) <= ROOT_TOL
             contacts = [_oriented(c, obstacles, phi0) for c, phi0 in zip(contacts, u0_angles(plan, u0))]
         else:
@@ -252,13 +279,24 @@ def _refined(ctx, z, guesses, near) -> ContactSolution:
         if not converged or not pulling:
             break
         points = [g for k, g in enumerate(points) if k not in pulling]  # a contact that pulls is released
-    found = _contacts(sol, contacts, fixed, lines, obstacles)
+    if prob.lines and not converged:
+        return _refined(ctx, z, guesses, near, exact=False)
+    found = _contacts(sol, contacts, fixed, lines if plans is None else [], obstacles)
+    found = sorted(found + [Contact(ln.o, st.s_a, body=ln.ob, kind="line", point=sol.shape([st.s_a])[0, :2],
+                                    **line_summary(ln, st)) for ln, st in zip(prob.lines, states)],
+                   key=lambda c: c.s)
     if not converged:
         return _finish(sol, found, obstacles, point_loads, False, Status.RESIDUAL_TOO_LARGE,
                        "the contact conditions were not met (scipy.optimize.root did not converge)", tol)
-    if lines:
+    if lines and plans is None:
         msg = "line contact: discrete forces at the check arcs of the constrained minimisation"
         return _finish(sol, found, obstacles, point_loads, True, sol.status, msg, tol)
+    for ln, st in zip(prob.lines, states):
+        lam, ends = line_pulls(st)
+        if lam < -1e-12 * ln.f_ref / beam.length or ends < -1e-12 * ln.f_ref:
+            return _finish(sol, found, obstacles, point_loads, False, Status.INFEASIBLE,
+                           f"a line contact pulls on [{st.s_a:.6g}, {st.s_b:.6g}] mm (min λ = {lam:.3g} N/mm, "
+                           f"min(R_a, R_b) = {ends:.3g} N)", tol)
     return _finish(sol, found, obstacles, point_loads, True, sol.status, sol.message, tol)
 
 

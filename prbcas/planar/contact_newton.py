@@ -20,13 +20,17 @@ from ..core.options import ContinuumOptions
 from ..core.status import Status
 from .collocation import discretise
 from .collocation_loads import discretise_loaded
+from .contact_line_loads import line_load
 from .solution import BeamSolution
 from .solvers import check_accepted, solvers_for
 
 __all__ = ["equilibrium_near"]
 
 
-def _collocation(beam, mesh, w, point_loads, distributed):
+def _collocation(beam, mesh, w, point_loads, distributed, reactions=None):
+    if reactions:  # line contacts: their reactions with the user's distributed force (exact piecewise integrals)
+        layout, p = line_load(beam.length, w, point_loads or None, distributed, reactions)
+        return discretise_loaded(beam, mesh, layout), p
     if not point_loads and distributed is None:
         return discretise(beam, mesh), np.asarray(w, dtype=float)
     layout, p = one_load(beam.length, PLANAR, w, point_loads or None, distributed)
@@ -47,12 +51,15 @@ def _polish(col, z, g, p):
 
 
 def equilibrium_near(beam, w, mesh, point_loads, distributed, near: BeamSolution, options=None,
-                     tol: float = 1e-13, max_iter: int = 60) -> BeamSolution:
+                     tol: float = 1e-13, max_iter: int = 60, reactions=None) -> BeamSolution:
     """The equilibrium under tip ``w`` and ``point_loads``/``distributed`` nearest ``near``'s shape (module notes).
+
+    ``reactions`` (:class:`prbcas.planar.contact_line_loads.Reaction`, line contacts) are added to the
+    distributed force.
 
     Returns a :class:`BeamSolution` (``success`` False with :attr:`Status.MAX_ITERATIONS` if Newton stalls).
     """
-    col, p = _collocation(beam, mesh, w, point_loads, distributed)
+    col, p = _collocation(beam, mesh, w, point_loads, distributed, reactions)
     z = near.shape(col.node_s[1:])[:, 2].copy()
     scale = float(col.parameter_scale(p))
     g = np.asarray(col.gradient(z, p)).ravel()
