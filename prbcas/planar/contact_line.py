@@ -111,7 +111,10 @@ class LinePlan:
             self.kappa_nu, self.kappa, self.psi0 = 0.0, 0.0, 0.0
         EI, k0 = float(beam.EI(self.S)), float(beam.curvature(self.S))
         m_tip = float(wrench[2]) + sum(float(p[3]) for p in (point_loads or []) if p[0] >= self.S)
-        self.tip = bool(guess.tip) and abs(m_tip - EI * (self.kappa - k0)) <= 1e-9 * EI / self.S
+        f_tip = np.asarray(wrench[:2], float) + sum((np.array(p[1:3]) for p in (point_loads or []) if p[0] >= self.S),
+                                                    np.zeros(2))
+        pushes = -float(f_tip @ obstacle.normal(np.array([shape_at(self.S)[:2]]))[0]) >= 0.0  # R_b ≥ 0 at the tip
+        self.tip = (bool(guess.tip) and pushes and abs(m_tip - EI * (self.kappa - k0)) <= 1e-9 * EI / self.S)
         if not self.tip and s_b >= self.S - 1e-3 * self.S:
             s_b = self.S - 0.05 * self.S  # the tip moment does not allow the contact there
         self.f_ref = max(guess.force, 1e-12)

@@ -11,12 +11,14 @@ from the clamp (``scipy.integrate.solve_ivp``, DOP853, rtol 1e-12) and solves (m
 (x(s_a) + S − s_a, −5, 0) and the total wall force R_a + q (S − s_a). It shares nothing with the
 contact solve.
 
-The contact solve returns a line contact as the constrained minimisation's discrete forces at its
-check arcs (docs/contact.md): the test measures how they converge as the mesh (and with it the
-check arcs, three per node gap) is refined: tip and total force at second order or better in the
-check spacing h, the lift-off arc (the largest discrete force, which carries R_a) within h, no
-pulling force, and a penetration of about 1e-6 mm between the check arcs that refinement does not
-remove: it is reported (``success`` False).
+With an upward tip force F_y the end lifts off inside the span at s_b: on [s_a, s_b] the internal
+force is still zero, so the free part [0, s_a] and (s_a, R_a) are those of the lying configuration,
+R_b = q (S − s_b) − F_y balances the part beyond, and :func:`shoot_tip_part` shoots that part from
+(s_b, θ = 0, m = 0, y = −5) under n(s) = (0, F_y − q (S − s)) for m(S) = 0.
+
+The contact solve refines a line contact exactly (:mod:`prbcas.planar.contact_line`). The reference
+is good to about 1e-12 (relative) and the contact conditions are solved to 1e-11·S: the test asks
+1e-9 (tip relative to S, s_a relative to S, forces relative), the issue's 1e-6·S and 1e-5 with room.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
-from scipy.optimize import fsolve
+from scipy.optimize import brentq, fsolve
 
 import prbcas
 
@@ -32,6 +34,8 @@ BEAM = prbcas.Beam.catheter()
 EI, S = BEAM.EI(0.0), 50.0
 H, Q = 5.0, 0.002
 WALL = prbcas.Wall((0.0, -H), (0.0, 1.0))
+FY = 0.003  # N, the tip force that lifts the end off the wall
+TOL = 1e-9
 
 
 def _free(u):
@@ -55,19 +59,29 @@ def shoot_lying():
     return u[1], u[2], np.array([a[2] + S - u[1], -H, 0.0]), u[2] + Q * (S - u[1]), u[0]
 
 
+def _tip_part(s_b, dense=False):
+    def rhs(s, y):
+        return [y[1] / EI, -(FY - Q * (S - s)) * np.cos(y[0]), np.cos(y[0]), np.sin(y[0])]
+
+    return solve_ivp(rhs, (s_b, S), [0.0, 0.0, 0.0, -H], method="DOP853", rtol=1e-12, atol=1e-14,
+                     dense_output=dense)
+
+
+def shoot_tip_part():
+    """(s_b, R_b, the tip part's solve_ivp result from x(s_b) = 0) of the lift-off inside the span."""
+    s_b = brentq(lambda sb: _tip_part(sb).y[1, -1], S - 6.0 * FY / Q, S - 0.5 * FY / Q, xtol=1e-14, rtol=1e-15)
+    return s_b, Q * (S - s_b) - FY, _tip_part(s_b, dense=True)
+
+
 @pytest.fixture(scope="module")
 def reference():
     return shoot_lying()
 
 
 @pytest.fixture(scope="module")
-def discrete():
-    out = {}
-    for n in (8, 16, 32):
-        sol = prbcas.solve_beam(BEAM, [0.0, 0.0, 0.0], prbcas.Mesh(intervals=n), obstacles=[WALL],
-                                distributed=(0.0, -Q))
-        out[n] = sol
-    return out
+def lying():
+    return {n: prbcas.solve_beam(BEAM, [0.0, 0.0, 0.0], prbcas.Mesh(intervals=n), obstacles=[WALL],
+                                 distributed=(0.0, -Q)) for n in (8, 16)}
 
 
 def test_the_reference_lies_flat_beyond_a_free_part_above_the_wall(reference):
@@ -78,26 +92,54 @@ def test_the_reference_lies_flat_beyond_a_free_part_above_the_wall(reference):
     assert np.all(np.array(ys) > -H)
 
 
-def test_line_contact_converges_to_the_shooting_reference(reference, discrete):
+def test_line_contact_on_a_wall_matches_the_shooting_reference(reference, lying):
     s_a, r_a, tip, total, _ = reference
-    err_tip, err_force, spacing = [], [], []
-    for sol in discrete.values():
-        assert all(c.kind == "line" for c in sol.contacts)
-        assert not sol.success and "line contact" in sol.message  # the penetration between check arcs is reported
-        s = np.array([c.s for c in sol.contacts])
-        f = np.array([c.force for c in sol.contacts])
-        h = float(np.diff(s).max())
-        spacing.append(h)
-        assert np.all(f[:, 1] >= 0.0) and np.allclose(f[:, 0], 0.0, atol=1e-15)  # along the wall's normal, pushing
-        assert sol.penetration <= 1e-5  # mm: about 1e-6 mm between the check arcs (module notes)
-        assert abs(s[np.argmax(f[:, 1])] - s_a) <= h  # the lift-off point force sits within a check spacing
-        near = np.abs(s - s_a) <= 2.0  # the point force at lift-off: the window's force less the distributed part
-        print("R_a", float(f[near, 1].sum()) - Q * 2.0, r_a)
-        assert abs(float(f[near, 1].sum()) - Q * 2.0 - r_a) <= 1.5 * Q * h
-        err_tip.append(float(np.linalg.norm(sol.tip[:2] - tip[:2])))
-        err_force.append(abs(float(f[:, 1].sum()) - total))
-    rate_tip = np.log(np.array(err_tip[:-1]) / err_tip[1:]) / np.log(np.array(spacing[:-1]) / spacing[1:])
-    rate_force = np.log(np.array(err_force[:-1]) / err_force[1:]) / np.log(np.array(spacing[:-1]) / spacing[1:])
-    print("spacing", spacing, "tip error", err_tip, "force error", err_force, "rates", rate_tip, rate_force)
-    assert np.all(rate_tip >= 2.0) and np.all(rate_force >= 2.0), (rate_tip, rate_force)
-    assert err_tip[-1] <= 1e-5 * S and err_force[-1] <= 1e-5 * total
+    for sol in lying.values():
+        assert sol.success, sol.message
+        assert sol.penetration <= 1e-9
+        (c,) = sol.contacts
+        assert c.kind == "line" and c.obstacle == 0 and c.interval[1] == S
+        err = (abs(c.s - s_a) / S, abs(c.interval[0] - s_a) / S, np.max(np.abs(sol.tip - tip)) / S,
+               abs(c.end_forces[0][1] - r_a) / r_a, abs(c.force[1] - total) / total)
+        print("s_a, tip, R_a, total errors", err)
+        assert max(err) <= TOL, err
+        assert np.allclose(c.point, [sol.tip[0] - (S - s_a), -H], atol=TOL * S)
+        assert np.allclose(c.resultant, c.force) and abs(c.force[0]) <= 1e-15
+        assert np.allclose(c.end_forces[0][0], 0.0) and np.allclose(c.end_forces[1], 0.0, atol=1e-15)  # F = 0
+        s = np.linspace(c.interval[0], S, 9)
+        assert np.allclose(c.distribution(s), Q, rtol=1e-14)  # λ = −q·ν on a straight wall
+        assert np.allclose(c.distribution([0.5 * s_a]), 0.0)
+        # the solve's own loads: R_a at s_a, the reaction with q in the distributed force
+        assert any(abs(p[0] - c.s) < 1e-12 and abs(p[2] - c.end_forces[0][1]) < 1e-15 for p in sol.point_loads)
+
+
+def test_no_penetration_on_a_fine_sampling(lying):
+    sol = lying[16]
+    s = np.linspace(0.0, S, 20001)
+    assert float(np.max(-WALL.gaps(sol.shape(s)))) <= 1e-9
+
+
+def test_a_tip_force_lifts_the_end_off_inside_the_span(reference):
+    s_a, r_a, _, _, _ = reference
+    s_b, r_b, part = shoot_tip_part()
+    assert s_a < s_b < S and r_b > 0.0 and np.all(part.y[3] >= -H)
+    sol = prbcas.solve_beam(BEAM, [0.0, FY, 0.0], prbcas.Mesh(intervals=16), obstacles=[WALL],
+                            distributed=(0.0, -Q))
+    assert sol.success and sol.penetration <= 1e-9, sol.message
+    (c,) = sol.contacts
+    x_b = part.y[2, -1]  # the tip part from x(s_b) = 0: the tip is x(s_b) + that
+    tip = np.array([c.point[0] + (s_b - s_a) + x_b, part.y[3, -1], part.y[0, -1]])
+    err = (abs(c.interval[0] - s_a) / S, abs(c.interval[1] - s_b) / S, np.max(np.abs(sol.tip - tip)) / S,
+           abs(c.end_forces[0][1] - r_a) / r_a, abs(c.end_forces[1][1] - r_b) / r_b,
+           abs(c.force[1] - (r_a + r_b + Q * (s_b - s_a))) / c.force[1])
+    print("s_a, s_b, tip, R_a, R_b, total errors", err)
+    assert max(err) <= TOL, err
+    assert sol.tip[1] > -H  # lifted
+
+
+def test_a_varying_section_keeps_the_discrete_line_contact():
+    tapered = prbcas.Beam(50.0, f"{EI}*(1 + 0.2*s/50)", 0.0)
+    sol = prbcas.solve_beam(tapered, [0.0, 0.0, 0.0], prbcas.Mesh(intervals=8), obstacles=[WALL],
+                            distributed=(0.0, -Q))
+    assert not sol.success and "discrete forces" in sol.message
+    assert len(sol.contacts) > 4 and all(c.kind == "line" and c.interval is None for c in sol.contacts)
