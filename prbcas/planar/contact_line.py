@@ -184,7 +184,8 @@ class LinePlan:
         def force(s):
             return pressure(s)[:, None] * self.normal(s, s_a, psi_a)
 
-        key = (self.o, s_a, s_b, psi_a, *n_b.tolist())
+        shape_of = (*self.ob.unit_normal, *self.ob.point) if not self.round else (*self.c, self.R, self.kappa_nu)
+        key = (self.o, *shape_of, self.sense, s_a, s_b, psi_a, *n_b.tolist(), *(v for p in inner for v in p[:3]))
         nu_a = self.normal([s_a], s_a, psi_a)[0]
         pts = [(s_a, *(R_a * nu_a), 0.0), (s_b, *(R_b * nu_b), 0.0)]
         return LineState(s_a, s_b, R_a, R_b, psi_a, Reaction(s_a, s_b, force, key), pts, pressure)
