@@ -186,6 +186,13 @@ class RodNewtonOptions:
         timing noise, 0.03 about twice as slow); 0.3 keeps the chord steps' contraction faster.
     predict : bool
         Secant predictor along a load sweep (False: each load starts from the previous solution).
+    compiled : bool or None
+        Block engine on the tip-wrench equations: run its iteration as compiled C
+        (:mod:`prbcas.spatial.newton_c`, the same iteration; kept in the compiled cache of
+        :mod:`prbcas.planar.compiled`). True compiles it if no library of this collocation is cached (a
+        one-off of tens of seconds) and a C compiler is found; None (default) uses a cached library
+        when there is one (``PRBCAS_COMPILE=1``/``0`` in the environment: as True/False); False keeps
+        the NumPy engine of :mod:`prbcas.spatial.newton`. Without a library the NumPy engine runs.
     """
 
     abstol: float = 1e-13
@@ -194,6 +201,7 @@ class RodNewtonOptions:
     engine: str = "block"
     chord_rate: float = 0.3
     predict: bool = True
+    compiled: bool | None = None
 
     def __post_init__(self):
         _check("abstol", self.abstol, "real", 0.0, 1e-3)
@@ -203,6 +211,8 @@ class RodNewtonOptions:
             raise ValueError(f"engine must be 'block' or 'casadi', got {self.engine!r}")
         _check("chord_rate", self.chord_rate, "real", 1e-6, 0.9)
         _check("predict", self.predict, "bool")
+        if self.compiled is not None:
+            _check("compiled", self.compiled, "bool")
 
     def rootfinder_options(self) -> dict:
         """Options for ``casadi.rootfinder(..., "newton", ...)``."""

@@ -49,6 +49,7 @@ from ..core.status import Status
 from .collocation import RodCollocation
 from .frame_check import advice, predicted_frame_error
 from .newton import BlockNewton
+from .newton_c import CompiledBlockNewton, compile_policy, compiled_block_newton
 from .newton_loads import LoadedBlockNewton
 from .stability import MAX_STABILITY_LINKS, RodStability, Verdict, stability_for
 from .stability_loads import loaded_stability_for
@@ -81,6 +82,9 @@ class RodSolvers:
         if nw.engine == "block":  # the tip wrench's elimination, or that of the loads along the rod
             engine = BlockNewton if isinstance(col, RodCollocation) else LoadedBlockNewton
             self.block = engine(col, nw.abstol, nw.abstol_step, nw.max_iter, nw.chord_rate)
+            policy = compile_policy(nw.compiled)
+            if engine is BlockNewton and policy is not False:  # the same iteration in C (newton_c)
+                self.block = compiled_block_newton(self.block, build=policy is True) or self.block
             self.newton = None
         else:
             self.block = None
@@ -103,6 +107,8 @@ class RodSolvers:
         """‖G(z; w)‖∞ (inf if anything is not finite)."""
         if not np.all(np.isfinite(z)):
             return np.inf
+        if isinstance(self.block, CompiledBlockNewton):
+            return self.block.evaluate(z, w)
         g = self.block.residual(z, w) if self.block is not None else self.col.residual(z, w).full().ravel()
         return float(np.max(np.abs(g))) if np.all(np.isfinite(g)) else np.inf
 
@@ -118,11 +124,16 @@ class RodSolvers:
         if self.block is not None:
             z, it, fact = self.block.solve(z0, w, memo)
             self.factorisations += fact
+            if isinstance(self.block, CompiledBlockNewton):  # ‖G(z; w)‖∞ as residual() has it, from the solve
+                res = self.block.last_residual if np.isfinite(z).all() else np.inf
+                return self._judge_newton(z, it, res)
         else:
             z = self.newton(z0, w).full().ravel()
             it = int(self.newton.stats().get("iter_count", 0))
             self.factorisations += it
-        res = self.residual(z, w)
+        return self._judge_newton(z, it, self.residual(z, w))
+
+    def _judge_newton(self, z, it: int, res: float) -> Attempt:
         if self.accepted(res):
             return Attempt(z, True, Status.SUCCESS, "newton", it)
         status = Status.MAX_ITERATIONS if it >= self.options.newton.max_iter else Status.RESIDUAL_TOO_LARGE
@@ -151,7 +162,10 @@ class RodSolvers:
         and the frame gap of :mod:`prbcas.spatial.frame_check`."""
         col, tol = self.col, self.options.resolution_tol
         S = col.rod.length
-        gap = float(col.resolution_gap(z[None])[0])
+        if isinstance(self.block, CompiledBlockNewton):  # the same quadrature, compiled
+            gap = self.block.resolution_gap(z)
+        else:
+            gap = float(col.resolution_gap(z[None])[0])
         if gap > tol * S:
             return False, (f"mesh too coarse: the tip moves by {gap / S:.2g}·S between Gauss rules (tolerance "
                            f"{tol:g}·S); refine the mesh (more intervals than {col.mesh.intervals})")
@@ -163,9 +177,10 @@ class RodSolvers:
     def stability(self) -> RodStability | None:
         """The stability test of this collocation (:mod:`prbcas.spatial.stability`), built on first use;
         None if no chain of the test follows the unloaded rod."""
-        if isinstance(self.col, RodCollocation):
-            return stability_for(self.col, unloaded_outcome(self).z, self.options)
-        return loaded_stability_for(self.col, unloaded_outcome(self).z, self.options)
+        if not hasattr(self, "_stability"):
+            find = stability_for if isinstance(self.col, RodCollocation) else loaded_stability_for
+            self._stability = find(self.col, unloaded_outcome(self).z, self.options)
+        return self._stability
 
     def assess(self, z, w) -> Verdict:
         """The stability :class:`Verdict` of the solution ``z`` under ``w`` (stable at w = 0: A = K)."""
