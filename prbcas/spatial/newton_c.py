@@ -58,6 +58,7 @@ _DRIVER = r"""
 #define RN_RATE %(rate)s
 #define RN_FAC (RN_K * RN_B * RN_C + RN_K * 21 + 9)
 static const int rn_target[RN_NNZ] = {%(target)s};
+static const int rn_order[RN_B] = {%(order)s}, rn_inv[RN_B] = {%(inverse)s};
 typedef struct {
   const casadi_real* arg[%(sz_arg)d]; casadi_real* res[%(sz_res)d]; casadi_int iw[%(sz_iw)d]; casadi_real w[%(sz_w)d];
   casadi_real nz[RN_NNZ], g[RN_N], gn[RN_N], zn[RN_N], d[RN_N];
@@ -80,12 +81,14 @@ static casadi_real rn_maxabs(const casadi_real* x, int n) {
   for (i = 0; i < n; ++i) { casadi_real a = fabs(x[i]); if (a != a) return a; if (a > m) m = a; }
   return m;
 }
-/* LU with partial pivoting of A_k (the first RN_B columns of the RN_B x RN_C block), applied to all
-   RN_C columns, each update over the nonzeros of the pivot row only (the blocks are sparse: about a
-   third of a dense elimination's work); then back substitution of the 10 right-hand columns. 0 on a
-   zero pivot. */
-static int rn_lu(casadi_real* M, int* piv) {
-  int i, j, c, p, n, idx[RN_C];
+/* LU with partial pivoting of A_k (the first RN_B columns of the RN_B x RN_C block, rows and unknowns in
+   the order rn_order), applied to all RN_C columns, each update over the nonzeros of the pivot row only;
+   then back substitution of the 10 right-hand columns. The factors' nonzero pattern goes to ix for the
+   solves: ix[0..B] the offsets of the strict upper part's rows (columns listed from ix + B + 1), then the
+   strict lower part's rows in order, each list after its count. 0 on a zero pivot. */
+#define RN_IX (RN_B * RN_B + 2 * RN_B + 2)
+static int rn_lu(casadi_real* M, int* piv, int* ix) {
+  int i, j, c, p, n, e, idx[RN_C], *up = ix + RN_B + 1, nu = 0, *lo;
   for (j = 0; j < RN_B; ++j) {
     casadi_real best = fabs(M[j * RN_C + j]), pj;
     const casadi_real* rj;
@@ -97,57 +100,49 @@ static int rn_lu(casadi_real* M, int* piv) {
                                              M[p * RN_C + c] = t; }
     rj = M + j * RN_C; pj = rj[j];
     for (n = 0, c = j + 1; c < RN_C; ++c) if (rj[c] != 0) idx[n++] = c;
+    ix[j] = nu;
+    for (e = 0; e < n && idx[e] < RN_B; ++e) up[nu++] = idx[e];
     for (i = j + 1; i < RN_B; ++i) {
       casadi_real* ri = M + i * RN_C;
       casadi_real l = ri[j] / pj;
-      int e;
       ri[j] = l;
       if (l != 0) for (e = 0; e < n; ++e) ri[idx[e]] -= l * rj[idx[e]];
     }
   }
+  ix[RN_B] = nu;
   for (i = RN_B - 1; i >= 0; --i) {
     casadi_real sum[10], *ri = M + i * RN_C;
     for (c = 0; c < 10; ++c) sum[c] = ri[RN_B + c];
-    for (j = i + 1; j < RN_B; ++j) {
-      casadi_real u = ri[j];
-      const casadi_real* xj = M + j * RN_C + RN_B;
-      if (u != 0) for (c = 0; c < 10; ++c) sum[c] -= u * xj[c];
+    for (e = ix[i]; e < ix[i + 1]; ++e) {
+      casadi_real u = ri[up[e]];
+      const casadi_real* xj = M + up[e] * RN_C + RN_B;
+      for (c = 0; c < 10; ++c) sum[c] -= u * xj[c];
     }
     for (c = 0; c < 10; ++c) ri[RN_B + c] = sum[c] / ri[i];
   }
+  lo = up + nu;
+  for (i = 0; i < RN_B; ++i) {
+    int at = 0, *list = lo++;
+    for (j = 0; j < i; ++j) if (M[i * RN_C + j] != 0) lo[at++] = j;
+    *list = at; lo += at;
+  }
   return 1;
 }
-/* The nonzero pattern of the factors of one block, for the solves: the strict lower part's columns row by
-   row (rows 0..B-1), then the strict upper part's row by row (rows B-1..0), each list after its count. */
-#define RN_IX (RN_B * RN_B + 2 * RN_B)
-static void rn_pattern(const casadi_real* M, int* ix) {
-  int i, j, n = 0;
-  for (i = 0; i < RN_B; ++i) {
-    int at = n++;
-    for (j = 0; j < i; ++j) if (M[i * RN_C + j] != 0) ix[n++] = j;
-    ix[at] = n - at - 1;
-  }
-  for (i = RN_B - 1; i >= 0; --i) {
-    int at = n++;
-    for (j = i + 1; j < RN_B; ++j) if (M[i * RN_C + j] != 0) ix[n++] = j;
-    ix[at] = n - at - 1;
-  }
-}
-/* x = A_k^{-1} b from the factors (over their nonzeros) */
-static void rn_lu_solve(const casadi_real* M, const int* piv, const int* ix, const casadi_real* b, casadi_real* x) {
+/* x = A_k^{-1} b from the factors (over their nonzeros; b and x in the order rn_order) */
+static void rn_lu_solve(const casadi_real* M, const int* piv, const int* ix, casadi_real* x) {
   int i, e, m;
-  for (i = 0; i < RN_B; ++i) x[i] = b[i];
+  const int *up = ix + RN_B + 1, *lo = up + ix[RN_B];
   for (i = 0; i < RN_B; ++i) { casadi_real t = x[i]; x[i] = x[piv[i]]; x[piv[i]] = t; }
   for (i = 0; i < RN_B; ++i) {
     casadi_real s = x[i];
     const casadi_real* r = M + i * RN_C;
-    for (m = *ix++, e = 0; e < m; ++e, ++ix) s -= r[*ix] * x[*ix];
+    for (m = *lo++, e = 0; e < m; ++e, ++lo) s -= r[*lo] * x[*lo];
     x[i] = s;
   }
   for (i = RN_B - 1; i >= 0; --i) {
     casadi_real s = x[i];
     const casadi_real* r = M + i * RN_C;
-    for (m = *ix++, e = 0; e < m; ++e, ++ix) s -= r[*ix] * x[*ix];
+    for (e = ix[i]; e < ix[i + 1]; ++e) s -= r[up[e]] * x[up[e]];
     x[i] = s / r[i];
   }
 }
@@ -160,15 +155,14 @@ static int rn_factorise(rn_work* k, const casadi_real* z, const casadi_real* w, 
   for (i = 0; i < RN_K * RN_B * RN_C; ++i) fac[i] = 0;
   for (i = 0; i < RN_NNZ; ++i) fac[rn_target[i]] = k->nz[i];
   for (b = 0; b < RN_K; ++b) {
-    if (!rn_lu(fac + b * RN_B * RN_C, piv + b * RN_B)) return 0;
-    rn_pattern(fac + b * RN_B * RN_C, ix + b * RN_IX);
+    if (!rn_lu(fac + b * RN_B * RN_C, piv + b * RN_B, ix + b * RN_IX)) return 0;
   }
   for (i = 0; i < 21; ++i) beta[i] = 0;
   for (b = 0; b < RN_K; ++b) {  /* beta = -Q_end - V_end beta */
     for (i = 0; i < 21; ++i) bp[b * 21 + i] = beta[i];
     for (r = 0; r < 7; ++r) for (c = 0; c < 3; ++c) {
-      casadi_real s = -RN_V(b, RN_B - 7 + r, 7 + c);
-      for (e = 0; e < 7; ++e) s -= RN_V(b, RN_B - 7 + r, e) * beta[e * 3 + c];
+      casadi_real s = -RN_V(b, rn_inv[RN_B - 7 + r], 7 + c);
+      for (e = 0; e < 7; ++e) s -= RN_V(b, rn_inv[RN_B - 7 + r], e) * beta[e * 3 + c];
       nb[r * 3 + c] = s;
     }
     for (i = 0; i < 21; ++i) beta[i] = nb[i];
@@ -186,17 +180,18 @@ static int rn_factorise(rn_work* k, const casadi_real* z, const casadi_real* w, 
 /* BlockNewton.apply: d solving J d = -g with the factors */
 static void rn_apply(const casadi_real* fac, const int* piv, const int* ix, const casadi_real* g, casadi_real* d) {
   const casadi_real *bp = fac + RN_K * RN_B * RN_C, *tip = bp + RN_K * 21;
-  casadi_real alpha[RN_K * 7], prev[7], t[3], e[7], mg[RN_B];
+  casadi_real alpha[RN_K * 7], prev[7], t[3], e[7], x[RN_K * RN_B];
   int b, i, r, c;
   for (b = 0; b < RN_K; ++b) {
-    for (i = 0; i < RN_B; ++i) mg[i] = -g[b * RN_B + i];
-    rn_lu_solve(fac + b * RN_B * RN_C, piv + b * RN_B, ix + b * RN_IX, mg, d + b * RN_B);
+    casadi_real* xb = x + b * RN_B;
+    for (i = 0; i < RN_B; ++i) xb[i] = -g[b * RN_B + rn_order[i]];
+    rn_lu_solve(fac + b * RN_B * RN_C, piv + b * RN_B, ix + b * RN_IX, xb);
   }
   for (r = 0; r < 7; ++r) prev[r] = 0;
   for (b = 0; b < RN_K; ++b) {
     for (r = 0; r < 7; ++r) {
-      casadi_real s = d[b * RN_B + RN_B - 7 + r];
-      for (c = 0; c < 7; ++c) s -= RN_V(b, RN_B - 7 + r, c) * prev[c];
+      casadi_real s = x[b * RN_B + rn_inv[RN_B - 7 + r]];
+      for (c = 0; c < 7; ++c) s -= RN_V(b, rn_inv[RN_B - 7 + r], c) * prev[c];
       alpha[b * 7 + r] = s;
     }
     for (r = 0; r < 7; ++r) prev[r] = alpha[b * 7 + r];
@@ -208,10 +203,10 @@ static void rn_apply(const casadi_real* fac, const int* piv, const int* ix, cons
       for (c = 0; c < 3; ++c) e[r] += bp[b * 21 + r * 3 + c] * t[c];
     }
     for (r = 0; r < RN_B; ++r) {
-      casadi_real s = d[b * RN_B + r];
+      casadi_real s = x[b * RN_B + r];
       for (c = 0; c < 7; ++c) s -= RN_V(b, r, c) * e[c];
       for (c = 0; c < 3; ++c) s -= RN_V(b, r, 7 + c) * t[c];
-      d[b * RN_B + r] = s;
+      d[b * RN_B + rn_order[r]] = s;
     }
   }
 }
@@ -254,11 +249,15 @@ CASADI_SYMBOL_EXPORT int prbcas_rod_residual(const casadi_real* z, const casadi_
   free(k);
   return 0;
 }
-/* the tip of the resolution gap's finer rule */
-CASADI_SYMBOL_EXPORT int prbcas_rod_gap(const casadi_real* z, casadi_real* tip) {
+/* the resolution gap: max |tip of the finer rule - p(S)| */
+CASADI_SYMBOL_EXPORT int prbcas_rod_gap(const casadi_real* z, casadi_real* gap) {
   rn_work* k = (rn_work*) malloc(sizeof(rn_work));
+  casadi_real tip[3];
+  int i;
   if (!k) return 1;
   rn_eval(prbcas_rod_gap_tip, k, z, 0, tip);
+  *gap = 0;
+  for (i = 0; i < 3; ++i) { casadi_real a = fabs(tip[i] - z[RN_N - 3 + i]); *gap = (a > *gap || a != a) ? a : *gap; }
   free(k);
   return 0;
 }
@@ -287,13 +286,35 @@ def _functions(engine: BlockNewton) -> list[ca.Function]:
             gap_tip_function(col)]
 
 
+def elimination_order(B: int) -> np.ndarray:
+    """The order of a block's rows and unknowns in the elimination: the interval's end state (its
+    continuity rows, an identity in it), the positions at the collocation points (their rows' own block
+    is constant, (C ⊗ I3)/h), then the quaternions: a third less fill than the natural order."""
+    d = B // N_STATE - 1
+    return np.concatenate([np.arange(B - N_STATE, B), [N_STATE * j + 4 + i for j in range(d) for i in range(3)],
+                           [N_STATE * j + i for j in range(d) for i in range(4)]]).astype(int)
+
+
+def permuted_target(engine: BlockNewton, order: np.ndarray) -> np.ndarray:
+    """BlockNewton's map of the Jacobian's nonzeros into the blocks, with rows and unknowns in ``order``."""
+    B, C = engine.B, engine.B + N_STATE + 3
+    inverse = np.argsort(order)
+    block_row, col = np.divmod(engine._target, C)
+    k, row = np.divmod(block_row, B)
+    col = np.where(col < B, inverse[np.minimum(col, B - 1)], col)
+    return (k * B + inverse[row]) * C + col
+
+
 def _driver(engine: BlockNewton, functions) -> str:
     size = {key: max(int(getattr(f, f"sz_{key}")()) for f in functions) + 1 for key in ("arg", "res", "iw", "w")}
+    order = elimination_order(engine.B)
+    text = lambda a: ",".join(str(int(v)) for v in a)  # noqa: E731
     return _DRIVER % dict(n=engine.col.n_unknowns, B=engine.B, K=engine.K, nnz=engine._target.size,
                           max_iter=engine.max_iter, abstol=repr(float(engine.abstol)),
                           abstol_step=repr(float(engine.abstol_step)), rate=repr(float(engine.chord_rate)),
-                          target=",".join(str(int(t)) for t in engine._target), sz_arg=size["arg"],
-                          sz_res=size["res"], sz_iw=size["iw"], sz_w=size["w"])
+                          target=text(permuted_target(engine, order)), order=text(order),
+                          inverse=text(np.argsort(order)), sz_arg=size["arg"], sz_res=size["res"], sz_iw=size["iw"],
+                          sz_w=size["w"])
 
 
 def recipe(engine: BlockNewton) -> str:
@@ -334,8 +355,8 @@ class CompiledBlockNewton(BlockNewton):
         self._scratch = self._memory()
 
     def _memory(self) -> tuple:
-        B, K = self.B, self.K  # pivots, then the factors' patterns (B² + 2B per block)
-        fac, piv, have = np.zeros(self._n_fac), np.zeros(K * (B + B * B + 2 * B), dtype=np.intc), np.zeros(1, np.intc)
+        B, K = self.B, self.K  # pivots, then the factors' patterns (B² + 2B + 2 per block)
+        fac, piv, have = np.zeros(self._n_fac), np.zeros(K * (B + B * B + 2 * B + 2), dtype=np.intc), np.zeros(1, np.intc)
         return fac, piv, have, (fac.ctypes.data, piv.ctypes.data, have.ctypes.data)
 
     def residual(self, z, w) -> np.ndarray:
@@ -355,7 +376,7 @@ class CompiledBlockNewton(BlockNewton):
         self._zc[:] = z
         if self._gap_c(self._ptr[0], self._ptr[3]) != 0:
             raise MemoryError("the rod's Newton library could not allocate its work arrays")
-        return float(np.abs(self._out[0:3] - self._zc[-3:]).max())
+        return float(self._out[0])
 
     def solve(self, z0, w, memo: dict | None = None):
         """:meth:`BlockNewton.solve` in C: (z, iterations, factorisations); the kept factorisation

@@ -29,6 +29,8 @@ an unstable state. Outcomes are :class:`prbcas.Status` members with the detail i
 
 from __future__ import annotations
 
+import math
+
 import casadi as ca
 import numpy as np
 
@@ -171,7 +173,27 @@ class RodSolvers:
                            f"{tol:g}·S); refine the mesh (more intervals than {col.mesh.intervals})")
         if w is None:
             return True, ""
+        if self._frame_settled(w):
+            return True, ""
         return frame_resolution(col, z, w, tol)
+
+    def _frame_settled(self, w) -> bool:
+        """True where :func:`frame_resolution`'s shortcut surely holds for the tip wrench ``w``: its bound
+        h·(|M| + S·|F|)/min K + turn0, computed with scalars and inflated by 1e-9 (far above the round-off
+        between the two evaluations), passes both tests of the shortcut. Elsewhere (and for loads along the
+        rod) :func:`frame_resolution` decides, as before."""
+        col = self.col
+        if not isinstance(col, RodCollocation) or len(w) != 6:
+            return False
+        if not hasattr(self, "_frame_terms"):
+            col.frame_turn_bound(np.zeros(6))  # builds (turn0, min K) once
+            self._frame_terms = col.cached("frame_turn_bound", lambda: None)
+        turn0, k_min = self._frame_terms
+        fx, fy, fz, mx, my, mz = (float(v) for v in w)
+        bound = (col.h * (math.hypot(mx, my, mz) + col.rod.length * math.hypot(fx, fy, fz)) / k_min + turn0) * (1 + 1e-9)
+        d = col.mesh.degree
+        return bool(bound <= Mesh.MAX_TURN_PER_DEGREE * d and
+                    predicted_frame_error(col.mesh.intervals, d, bound) <= FRAME_SHORTCUT * self.options.resolution_tol)
 
     @property
     def stability(self) -> RodStability | None:
