@@ -56,7 +56,6 @@ _DRIVER = r"""
 #define RN_ABSTOL %(abstol)s
 #define RN_ABSTOL_STEP %(abstol_step)s
 #define RN_RATE %(rate)s
-#define RN_FAC (RN_K * RN_B * RN_C + RN_K * 21 + 9)
 static const int rn_target[RN_NNZ] = {%(target)s};
 static const int rn_order[RN_B] = {%(order)s}, rn_inv[RN_B] = {%(inverse)s};
 typedef struct {
@@ -88,7 +87,7 @@ static casadi_real rn_maxabs(const casadi_real* x, int n) {
    strict lower part's rows in order, each list after its count. 0 on a zero pivot. */
 #define RN_IX (RN_B * RN_B + 2 * RN_B + 2)
 static int rn_lu(casadi_real* M, int* piv, int* ix) {
-  int i, j, c, p, n, e, idx[RN_C], *up = ix + RN_B + 1, nu = 0, *lo;
+  int i, j, c, p, n, e, idx[RN_B], *up = ix + RN_B + 1, nu = 0, *lo;
   for (j = 0; j < RN_B; ++j) {
     casadi_real best = fabs(M[j * RN_C + j]), pj;
     const casadi_real* rj;
@@ -96,12 +95,12 @@ static int rn_lu(casadi_real* M, int* piv, int* ix) {
     for (i = j + 1; i < RN_B; ++i) if (fabs(M[i * RN_C + j]) > best) { best = fabs(M[i * RN_C + j]); p = i; }
     piv[j] = p;
     if (M[p * RN_C + j] == 0) return 0;
-    if (p != j) for (c = 0; c < RN_C; ++c) { casadi_real t = M[j * RN_C + c]; M[j * RN_C + c] = M[p * RN_C + c];
+    if (p != j) for (c = 0; c < RN_B; ++c) { casadi_real t = M[j * RN_C + c]; M[j * RN_C + c] = M[p * RN_C + c];
                                              M[p * RN_C + c] = t; }
     rj = M + j * RN_C; pj = rj[j];
-    for (n = 0, c = j + 1; c < RN_C; ++c) if (rj[c] != 0) idx[n++] = c;
+    for (n = 0, c = j + 1; c < RN_B; ++c) if (rj[c] != 0) idx[n++] = c;
     ix[j] = nu;
-    for (e = 0; e < n && idx[e] < RN_B; ++e) up[nu++] = idx[e];
+    for (e = 0; e < n; ++e) up[nu++] = idx[e];
     for (i = j + 1; i < RN_B; ++i) {
       casadi_real* ri = M + i * RN_C;
       casadi_real l = ri[j] / pj;
@@ -110,16 +109,6 @@ static int rn_lu(casadi_real* M, int* piv, int* ix) {
     }
   }
   ix[RN_B] = nu;
-  for (i = RN_B - 1; i >= 0; --i) {
-    casadi_real sum[10], *ri = M + i * RN_C;
-    for (c = 0; c < 10; ++c) sum[c] = ri[RN_B + c];
-    for (e = ix[i]; e < ix[i + 1]; ++e) {
-      casadi_real u = ri[up[e]];
-      const casadi_real* xj = M + up[e] * RN_C + RN_B;
-      for (c = 0; c < 10; ++c) sum[c] -= u * xj[c];
-    }
-    for (c = 0; c < 10; ++c) ri[RN_B + c] = sum[c] / ri[i];
-  }
   lo = up + nu;
   for (i = 0; i < RN_B; ++i) {
     int at = 0, *list = lo++;
@@ -146,26 +135,39 @@ static void rn_lu_solve(const casadi_real* M, const int* piv, const int* ix, cas
     x[i] = s / r[i];
   }
 }
-#define RN_V(k, r, c) (fac[((k) * RN_B + (r)) * RN_C + RN_B + (c)])
-/* BlockNewton.factorise at (z, w) into fac (blocks, then beta_prev (K x 7 x 3), then tip (3 x 3)) */
+#define RN_EP(k, r, c) (fac[((k) * RN_B + (r)) * RN_C + RN_B + (c)])
+#define RN_BT (RN_K * RN_B * RN_C)
+/* y = -(E_k x7 + P_k x3) for the block's right-hand columns [E_k P_k] (kept beside its factors) */
+static void rn_rhs(const casadi_real* fac, int b, const casadi_real* x7, const casadi_real* x3, casadi_real* y) {
+  int r, c;
+  for (r = 0; r < RN_B; ++r) {
+    casadi_real s = 0;
+    for (c = 0; c < 7; ++c) s -= RN_EP(b, r, c) * x7[c];
+    if (x3) for (c = 0; c < 3; ++c) s -= RN_EP(b, r, 7 + c) * x3[c];
+    y[r] = s;
+  }
+}
+/* The factorisation of BlockNewton.factorise at (z, w), into fac: the blocks (LU of A_k in the first RN_B
+   columns, [E_k P_k] in the last 10), then b_k = A_k^{-1}(-P_k - E_k beta_{k-1}) (K x B x 3, rows in
+   rn_order; beta_k its end rows, so that e_k = alpha_k + beta_k t), then (I - beta_{K-1,p})^{-1} (3 x 3). */
 static int rn_factorise(rn_work* k, const casadi_real* z, const casadi_real* w, casadi_real* fac, int* piv, int* ix) {
-  int i, b, r, c, e;
-  casadi_real *bp = fac + RN_K * RN_B * RN_C, *tip = bp + RN_K * 21, beta[21], nb[21], a[9], det;
+  int i, b, r, c;
+  casadi_real *bt = fac + RN_BT, *tip = bt + RN_K * RN_B * 3, beta[21], x[RN_B], a[9], det;
   rn_eval(prbcas_rod_jac, k, z, w, k->nz);
-  for (i = 0; i < RN_K * RN_B * RN_C; ++i) fac[i] = 0;
+  for (i = 0; i < RN_BT; ++i) fac[i] = 0;
   for (i = 0; i < RN_NNZ; ++i) fac[rn_target[i]] = k->nz[i];
+  for (i = 0; i < 21; ++i) beta[i] = 0;
   for (b = 0; b < RN_K; ++b) {
     if (!rn_lu(fac + b * RN_B * RN_C, piv + b * RN_B, ix + b * RN_IX)) return 0;
-  }
-  for (i = 0; i < 21; ++i) beta[i] = 0;
-  for (b = 0; b < RN_K; ++b) {  /* beta = -Q_end - V_end beta */
-    for (i = 0; i < 21; ++i) bp[b * 21 + i] = beta[i];
-    for (r = 0; r < 7; ++r) for (c = 0; c < 3; ++c) {
-      casadi_real s = -RN_V(b, rn_inv[RN_B - 7 + r], 7 + c);
-      for (e = 0; e < 7; ++e) s -= RN_V(b, rn_inv[RN_B - 7 + r], e) * beta[e * 3 + c];
-      nb[r * 3 + c] = s;
+    for (c = 0; c < 3; ++c) {
+      casadi_real bc[7], unit[3] = {0, 0, 0};
+      unit[c] = 1;
+      for (r = 0; r < 7; ++r) bc[r] = beta[r * 3 + c];
+      rn_rhs(fac, b, bc, unit, x);
+      rn_lu_solve(fac + b * RN_B * RN_C, piv + b * RN_B, ix + b * RN_IX, x);
+      for (r = 0; r < RN_B; ++r) bt[(b * RN_B + r) * 3 + c] = x[r];
     }
-    for (i = 0; i < 21; ++i) beta[i] = nb[i];
+    for (r = 0; r < 7; ++r) for (c = 0; c < 3; ++c) beta[r * 3 + c] = bt[(b * RN_B + rn_inv[RN_B - 7 + r]) * 3 + c];
   }
   for (r = 0; r < 3; ++r) for (c = 0; c < 3; ++c) a[r * 3 + c] = (r == c) - beta[(4 + r) * 3 + c];
   det = a[0] * (a[4] * a[8] - a[5] * a[7]) - a[1] * (a[3] * a[8] - a[5] * a[6]) + a[2] * (a[3] * a[7] - a[4] * a[6]);
@@ -177,38 +179,25 @@ static int rn_factorise(rn_work* k, const casadi_real* z, const casadi_real* w, 
   tip[8] = (a[0] * a[4] - a[1] * a[3]) / det;
   return 1;
 }
-/* BlockNewton.apply: d solving J d = -g with the factors */
+/* BlockNewton.apply: d solving J d = -g with the factors: a_k = A_k^{-1}(-g_k - E_k alpha_{k-1}),
+   alpha_k its end rows, t = (I - beta_p)^{-1} alpha_{K-1,p}, d_k = a_k + b_k t */
 static void rn_apply(const casadi_real* fac, const int* piv, const int* ix, const casadi_real* g, casadi_real* d) {
-  const casadi_real *bp = fac + RN_K * RN_B * RN_C, *tip = bp + RN_K * 21;
-  casadi_real alpha[RN_K * 7], prev[7], t[3], e[7], x[RN_K * RN_B];
-  int b, i, r, c;
+  const casadi_real *bt = fac + RN_BT, *tip = bt + RN_K * RN_B * 3;
+  casadi_real alpha[7] = {0, 0, 0, 0, 0, 0, 0}, t[3], x[RN_K * RN_B];
+  int b, i, r;
   for (b = 0; b < RN_K; ++b) {
     casadi_real* xb = x + b * RN_B;
-    for (i = 0; i < RN_B; ++i) xb[i] = -g[b * RN_B + rn_order[i]];
+    rn_rhs(fac, b, alpha, 0, xb);
+    for (i = 0; i < RN_B; ++i) xb[i] -= g[b * RN_B + rn_order[i]];
     rn_lu_solve(fac + b * RN_B * RN_C, piv + b * RN_B, ix + b * RN_IX, xb);
+    for (r = 0; r < 7; ++r) alpha[r] = xb[rn_inv[RN_B - 7 + r]];
   }
-  for (r = 0; r < 7; ++r) prev[r] = 0;
-  for (b = 0; b < RN_K; ++b) {
-    for (r = 0; r < 7; ++r) {
-      casadi_real s = x[b * RN_B + rn_inv[RN_B - 7 + r]];
-      for (c = 0; c < 7; ++c) s -= RN_V(b, rn_inv[RN_B - 7 + r], c) * prev[c];
-      alpha[b * 7 + r] = s;
-    }
-    for (r = 0; r < 7; ++r) prev[r] = alpha[b * 7 + r];
-  }
-  for (r = 0; r < 3; ++r) t[r] = tip[r * 3] * prev[4] + tip[r * 3 + 1] * prev[5] + tip[r * 3 + 2] * prev[6];
-  for (b = 0; b < RN_K; ++b) {
-    for (r = 0; r < 7; ++r) {
-      e[r] = b == 0 ? 0 : alpha[(b - 1) * 7 + r];
-      for (c = 0; c < 3; ++c) e[r] += bp[b * 21 + r * 3 + c] * t[c];
-    }
+  for (r = 0; r < 3; ++r) t[r] = tip[r * 3] * alpha[4] + tip[r * 3 + 1] * alpha[5] + tip[r * 3 + 2] * alpha[6];
+  for (b = 0; b < RN_K; ++b)
     for (r = 0; r < RN_B; ++r) {
-      casadi_real s = x[b * RN_B + r];
-      for (c = 0; c < 7; ++c) s -= RN_V(b, r, c) * e[c];
-      for (c = 0; c < 3; ++c) s -= RN_V(b, r, 7 + c) * t[c];
-      d[b * RN_B + rn_order[r]] = s;
+      const casadi_real* br = bt + (b * RN_B + r) * 3;
+      d[b * RN_B + rn_order[r]] = x[b * RN_B + r] + br[0] * t[0] + br[1] * t[1] + br[2] * t[2];
     }
-  }
 }
 /* BlockNewton.solve from z (in place) under w; fac, piv, have: the kept factorisation.
    out: steps, factorisations, ||G(z)||_inf (inf if not finite). */
@@ -349,7 +338,7 @@ class CompiledBlockNewton(BlockNewton):
             fn.restype = ctypes.c_int
             fn.argtypes = [ctypes.c_void_p] * n_args
         n = col.n_unknowns
-        self._n_fac = self.K * self.B * (self.B + 10) + self.K * 21 + 9
+        self._n_fac = self.K * self.B * (self.B + 10) + self.K * self.B * 3 + 9
         self._zc, self._wc, self._gc, self._out = np.zeros(n), np.zeros(6), np.zeros(n), np.zeros(4)
         self._ptr = [a.ctypes.data for a in (self._zc, self._wc, self._gc, self._out)]
         self._scratch = self._memory()
