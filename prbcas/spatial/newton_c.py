@@ -139,7 +139,7 @@ class CompiledBlockNewton(BlockNewton):
             fn.restype = ctypes.c_int
             fn.argtypes = [ctypes.c_void_p] * n_args
         n = col.n_unknowns
-        self._n_fac = self.K * self.B * (self.B + 10) + self.K * self.B * 3 + 9
+        self._n_fac = self.K * self.B * (self.B + 10) + self.K * self.B * 3 + 9 + self.K * self.B * self.B
         self._zc, self._wc, self._gc, self._out = np.zeros(n), np.zeros(6), np.zeros(n), np.zeros(4)
         self._ptr = [a.ctypes.data for a in (self._zc, self._wc, self._gc, self._out)]
         self._scratch = self._memory()

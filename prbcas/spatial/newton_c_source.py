@@ -81,26 +81,36 @@ static int rn_lu(casadi_real* M, int* piv, int* ix) {
   }
   return 1;
 }
-/* x = A_k^{-1} b from the factors (over their nonzeros; b and x in the order rn_order) */
-static void rn_lu_solve(const casadi_real* M, const int* piv, const int* ix, casadi_real* x) {
+/* The factors of a block packed in the order of their pattern ix: the diagonal of U, the strict upper
+   part's nonzeros, then the strict lower part's (at most B² values), so that a solve streams through them */
+static void rn_pack(const casadi_real* M, const int* ix, casadi_real* v) {
+  const int *up = ix + RN_B + 1, *lo = up + ix[RN_B];
+  casadi_real *uv = v + RN_B, *lv = uv + ix[RN_B];
+  int i, e, m;
+  for (i = 0; i < RN_B; ++i) v[i] = M[i * RN_C + i];
+  for (i = 0; i < RN_B; ++i) for (e = ix[i]; e < ix[i + 1]; ++e) uv[e] = M[i * RN_C + up[e]];
+  for (i = 0; i < RN_B; ++i) for (m = *lo++, e = 0; e < m; ++e, ++lo) *lv++ = M[i * RN_C + *lo];
+}
+/* x = A_k^{-1} x from the packed factors v (x in the order rn_order) */
+static void rn_lu_solve(const casadi_real* v, const int* piv, const int* ix, casadi_real* x) {
   int i, e, m;
   const int *up = ix + RN_B + 1, *lo = up + ix[RN_B];
+  const casadi_real *uv = v + RN_B, *lv = uv + ix[RN_B];
   for (i = 0; i < RN_B; ++i) { casadi_real t = x[i]; x[i] = x[piv[i]]; x[piv[i]] = t; }
   for (i = 0; i < RN_B; ++i) {
     casadi_real s = x[i];
-    const casadi_real* r = M + i * RN_C;
-    for (m = *lo++, e = 0; e < m; ++e, ++lo) s -= r[*lo] * x[*lo];
+    for (m = *lo++, e = 0; e < m; ++e, ++lo) s -= *lv++ * x[*lo];
     x[i] = s;
   }
   for (i = RN_B - 1; i >= 0; --i) {
     casadi_real s = x[i];
-    const casadi_real* r = M + i * RN_C;
-    for (e = ix[i]; e < ix[i + 1]; ++e) s -= r[up[e]] * x[up[e]];
-    x[i] = s / r[i];
+    for (e = ix[i]; e < ix[i + 1]; ++e) s -= uv[e] * x[up[e]];
+    x[i] = s / v[i];
   }
 }
 #define RN_EP(k, r, c) (fac[((k) * RN_B + (r)) * RN_C + RN_B + (c)])
 #define RN_BT (RN_K * RN_B * RN_C)
+#define RN_VAL(b) (fac + RN_BT + RN_K * RN_B * 3 + 9 + (b) * RN_B * RN_B)
 /* y = -(E_k x7 + P_k x3) for the block's right-hand columns [E_k P_k] (kept beside its factors), over their
    structural nonzeros (rn_rhs_at: block starts; rn_rhs_rc: row * 10 + column) */
 static void rn_rhs(const casadi_real* fac, int b, const casadi_real* x7, const casadi_real* x3, casadi_real* y) {
@@ -115,7 +125,8 @@ static void rn_rhs(const casadi_real* fac, int b, const casadi_real* x7, const c
 }
 /* The factorisation of BlockNewton.factorise at (z, w), into fac: the blocks (LU of A_k in the first RN_B
    columns, [E_k P_k] in the last 10), then b_k = A_k^{-1}(-P_k - E_k beta_{k-1}) (K x B x 3, rows in
-   rn_order; beta_k its end rows, so that e_k = alpha_k + beta_k t), then (I - beta_{K-1,p})^{-1} (3 x 3). */
+   rn_order; beta_k its end rows, so that e_k = alpha_k + beta_k t), then (I - beta_{K-1,p})^{-1} (3 x 3),
+   then the packed factors (rn_pack, B² per block). */
 static int rn_factorise(rn_work* k, const casadi_real* z, const casadi_real* w, casadi_real* fac, int* piv, int* ix) {
   int i, b, r, c;
   casadi_real *bt = fac + RN_BT, *tip = bt + RN_K * RN_B * 3, beta[21], x[RN_B], a[9], det;
@@ -125,12 +136,13 @@ static int rn_factorise(rn_work* k, const casadi_real* z, const casadi_real* w, 
   for (i = 0; i < 21; ++i) beta[i] = 0;
   for (b = 0; b < RN_K; ++b) {
     if (!rn_lu(fac + b * RN_B * RN_C, piv + b * RN_B, ix + b * RN_IX)) return 0;
+    rn_pack(fac + b * RN_B * RN_C, ix + b * RN_IX, RN_VAL(b));
     for (c = 0; c < 3; ++c) {
       casadi_real bc[7], unit[3] = {0, 0, 0};
       unit[c] = 1;
       for (r = 0; r < 7; ++r) bc[r] = beta[r * 3 + c];
       rn_rhs(fac, b, bc, unit, x);
-      rn_lu_solve(fac + b * RN_B * RN_C, piv + b * RN_B, ix + b * RN_IX, x);
+      rn_lu_solve(RN_VAL(b), piv + b * RN_B, ix + b * RN_IX, x);
       for (r = 0; r < RN_B; ++r) bt[(b * RN_B + r) * 3 + c] = x[r];
     }
     for (r = 0; r < 7; ++r) for (c = 0; c < 3; ++c) beta[r * 3 + c] = bt[(b * RN_B + rn_inv[RN_B - 7 + r]) * 3 + c];
@@ -155,7 +167,7 @@ static void rn_apply(const casadi_real* fac, const int* piv, const int* ix, cons
     casadi_real* xb = x + b * RN_B;
     rn_rhs(fac, b, alpha, 0, xb);
     for (i = 0; i < RN_B; ++i) xb[i] -= g[b * RN_B + rn_order[i]];
-    rn_lu_solve(fac + b * RN_B * RN_C, piv + b * RN_B, ix + b * RN_IX, xb);
+    rn_lu_solve(RN_VAL(b), piv + b * RN_B, ix + b * RN_IX, xb);
     for (r = 0; r < 7; ++r) alpha[r] = xb[rn_inv[RN_B - 7 + r]];
   }
   for (r = 0; r < 3; ++r) t[r] = tip[r * 3] * alpha[4] + tip[r * 3 + 1] * alpha[5] + tip[r * 3 + 2] * alpha[6];

@@ -116,7 +116,7 @@ class RodSolvers:
 
     def accepted(self, residual: float) -> bool:
         """The one acceptance test on a residual of :meth:`residual`."""
-        return bool(np.isfinite(residual) and residual <= self.options.residual_tol)
+        return bool(math.isfinite(residual) and residual <= self.options.residual_tol)
 
     def run_newton(self, z0, w, memo: dict | None = None) -> Attempt:
         """Newton from ``z0``, judged by the residual check.
@@ -127,7 +127,7 @@ class RodSolvers:
             z, it, fact = self.block.solve(z0, w, memo)
             self.factorisations += fact
             if isinstance(self.block, CompiledBlockNewton):  # ‖G(z; w)‖∞ as residual() has it, from the solve
-                res = self.block.last_residual if np.isfinite(z).all() else np.inf
+                res = self.block.last_residual  # inf also where z is not finite, as residual() has it
                 return self._judge_newton(z, it, res)
         else:
             z = self.newton(z0, w).full().ravel()
@@ -179,21 +179,24 @@ class RodSolvers:
 
     def _frame_settled(self, w) -> bool:
         """True where :func:`frame_resolution`'s shortcut surely holds for the tip wrench ``w``: its bound
-        h·(|M| + S·|F|)/min K + turn0, computed with scalars and inflated by 1e-9 (far above the round-off
-        between the two evaluations), passes both tests of the shortcut. Elsewhere (and for loads along the
-        rod) :func:`frame_resolution` decides, as before."""
+        h·(|M| + S·|F|)/min K + turn0 (:meth:`RodCollocation.frame_turn_bound`), computed with scalars, lies
+        1e-9 (relative; far above the round-off between the two evaluations) below the largest bound both of
+        the shortcut's tests pass (the predicted error grows with the bound). Elsewhere (and for loads along
+        the rod) :func:`frame_resolution` decides, as before."""
         col = self.col
         if not isinstance(col, RodCollocation) or len(w) != 6:
             return False
         if not hasattr(self, "_frame_terms"):
             col.frame_turn_bound(np.zeros(6))  # builds (turn0, min K) once
-            self._frame_terms = col.cached("frame_turn_bound", lambda: None)
-        turn0, k_min = self._frame_terms
-        fx, fy, fz, mx, my, mz = (float(v) for v in w)
-        bound = (col.h * (math.hypot(mx, my, mz) + col.rod.length * math.hypot(fx, fy, fz)) / k_min + turn0) * (1 + 1e-9)
-        d = col.mesh.degree
-        return bool(bound <= Mesh.MAX_TURN_PER_DEGREE * d and
-                    predicted_frame_error(col.mesh.intervals, d, bound) <= FRAME_SHORTCUT * self.options.resolution_tol)
+            turn0, k_min = col.cached("frame_turn_bound", lambda: None)
+            K, d = col.mesh.intervals, col.mesh.degree
+            unit = predicted_frame_error(K, d, 2.0)  # = K·c: the error model is K·c·(bound/2)^(2d+1)
+            largest = min(Mesh.MAX_TURN_PER_DEGREE * d,
+                          2.0 * (FRAME_SHORTCUT * self.options.resolution_tol / unit) ** (1.0 / (2 * d + 1)))
+            self._frame_terms = (turn0, col.h / k_min, col.rod.length, largest * (1 - 1e-9))
+        turn0, slope, S, largest = self._frame_terms
+        fx, fy, fz, mx, my, mz = np.asarray(w, dtype=float).tolist()
+        return slope * (math.hypot(mx, my, mz) + S * math.hypot(fx, fy, fz)) + turn0 <= largest
 
     @property
     def stability(self) -> RodStability | None:

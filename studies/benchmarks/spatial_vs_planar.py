@@ -6,7 +6,8 @@ the in-plane loads f in linspace(0, 7.5e-3, 6) × 12 directions × m in linspace
 3 × 6 × 2 = 36), the spatial wrench w = (fx, fy, 0, 0, 0, m). Side by side in one run, interleaved
 ``--repeats`` times (best kept, wall and CPU time of this process, the machine being shared):
 
-* the planar sweep with its defaults (the engine it picks is named);
+* the planar sweep with its defaults (the engine it picks is named), in CasADi's virtual machine
+  (``compiled=False``) and as the compiled C loop (``compiled=True``, :mod:`prbcas.planar.newton_cloop`);
 * the spatial sweep with the NumPy block Newton of :mod:`prbcas.spatial.newton` (``compiled=False``, the
   engine before issue 30) and with the same iteration compiled to C (:mod:`prbcas.spatial.newton_c`,
   ``compiled=True``); the two checked against each other (statuses, max position difference / S).
@@ -77,7 +78,9 @@ def first_compile(rod) -> dict:
 
 def sweeps(beam, rod, P, W, repeats: int) -> tuple[dict, dict]:
     """Best wall and CPU microseconds per load of every sweep, and the spatial solutions."""
-    runs = {"planar (prbcas.solve_beams, defaults)": lambda: prbcas.solve_beams(beam, P)}
+    runs = {"planar (prbcas.solve_beams, defaults)": lambda: prbcas.solve_beams(beam, P),
+            "planar, CasADi's VM (compiled=False)": lambda: prbcas.solve_beams(beam, P, compiled=False),
+            "planar, compiled C loop (compiled=True)": lambda: prbcas.solve_beams(beam, P, compiled=True)}
     runs.update({k: (lambda o=o: solve_rods(rod, W, options=o)) for k, o in ENGINES.items()})
     for fn in runs.values():
         fn()  # builds every Function, solves w = 0
@@ -159,8 +162,8 @@ def main(argv=None):
         s = solve_rods(rod, W, options=o)
         counts[k] = {"factorisations_per_load": (sv.factorisations - f0) / len(W),
                      "newton_steps_per_load": float(np.mean(s.iterations)), "engine": type(sv.block).__name__}
-    planar_key = list(best)[0]
-    ratio = {k: best[k][1] / best[planar_key][1] for k in ENGINES}
+    planar_keys = [k for k in best if k.startswith("planar")]
+    ratio = {k: {p: best[k][1] / best[p][1] for p in planar_keys} for k in ENGINES}
     eng_planar = planar_solvers(discretise(beam)).engine
     planar_engine = f"compiled {eng_planar.compiled_path.name}" if eng_planar.compiled_path else "CasADi's VM"
     data = {"machine": _bench.machine(), "loads": len(P), "repeats": args.repeats, "compile": compile_info,
@@ -168,11 +171,13 @@ def main(argv=None):
             "counts": counts, "statuses_equal": same, "max_position_diff_over_S": diff / S,
             "statuses": {k: sorted({s.value for s in v.status}) for k, v in sols.items() if k in ENGINES},
             "compiled_parts_us": parts(rod, W), "profile_us_per_load": profile(rod, W)}
-    rows = [[k, v[0], v[1], "1" if k == planar_key else f"{ratio[k]:.2f}"] for k, v in best.items()]
+    rows = [[k, v[0], v[1], *(("—",) * len(planar_keys) if k in planar_keys else
+                              (f"{ratio[k][p]:.2f}" for p in planar_keys))] for k, v in best.items()]
     md = (f"# Spatial vs planar sweep per load (issue 30)\n\n{len(P)} in-plane loads, CTR inner tube, default meshes, "
           f"best of {args.repeats} interleaved runs; load average {data['machine']['load_average']}; "
           f"planar engine: {planar_engine}.\n\n"
-          + _bench.table(["sweep", "µs / load (wall)", "µs / load (CPU)", "× planar (CPU)"], rows)
+          + _bench.table(["sweep", "µs / load (wall)", "µs / load (CPU)", "× planar defaults (CPU)",
+                          "× planar VM (CPU)", "× planar C loop (CPU)"], rows)
           + f"\nNumPy vs compiled spatial: statuses equal {same}, max position difference {diff / S:.2g}·S; "
           + "; ".join(f"{k}: {c['factorisations_per_load']:.3f} factorisations and {c['newton_steps_per_load']:.2f} "
                       "steps per load" for k, c in counts.items())
