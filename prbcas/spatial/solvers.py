@@ -29,6 +29,8 @@ an unstable state. Outcomes are :class:`prbcas.Status` members with the detail i
 
 from __future__ import annotations
 
+import math
+
 import casadi as ca
 import numpy as np
 
@@ -49,6 +51,7 @@ from ..core.status import Status
 from .collocation import RodCollocation
 from .frame_check import advice, predicted_frame_error
 from .newton import BlockNewton
+from .newton_c import CompiledBlockNewton, compile_policy, compiled_block_newton
 from .newton_loads import LoadedBlockNewton
 from .stability import MAX_STABILITY_LINKS, RodStability, Verdict, stability_for
 from .stability_loads import loaded_stability_for
@@ -81,6 +84,9 @@ class RodSolvers:
         if nw.engine == "block":  # the tip wrench's elimination, or that of the loads along the rod
             engine = BlockNewton if isinstance(col, RodCollocation) else LoadedBlockNewton
             self.block = engine(col, nw.abstol, nw.abstol_step, nw.max_iter, nw.chord_rate)
+            policy = compile_policy(nw.compiled)
+            if engine is BlockNewton and policy is not False:  # the same iteration in C (newton_c)
+                self.block = compiled_block_newton(self.block, build=policy is True) or self.block
             self.newton = None
         else:
             self.block = None
@@ -103,12 +109,14 @@ class RodSolvers:
         """‖G(z; w)‖∞ (inf if anything is not finite)."""
         if not np.all(np.isfinite(z)):
             return np.inf
+        if isinstance(self.block, CompiledBlockNewton):
+            return self.block.evaluate(z, w)
         g = self.block.residual(z, w) if self.block is not None else self.col.residual(z, w).full().ravel()
         return float(np.max(np.abs(g))) if np.all(np.isfinite(g)) else np.inf
 
     def accepted(self, residual: float) -> bool:
         """The one acceptance test on a residual of :meth:`residual`."""
-        return bool(np.isfinite(residual) and residual <= self.options.residual_tol)
+        return bool(math.isfinite(residual) and residual <= self.options.residual_tol)
 
     def run_newton(self, z0, w, memo: dict | None = None) -> Attempt:
         """Newton from ``z0``, judged by the residual check.
@@ -118,11 +126,16 @@ class RodSolvers:
         if self.block is not None:
             z, it, fact = self.block.solve(z0, w, memo)
             self.factorisations += fact
+            if isinstance(self.block, CompiledBlockNewton):  # ‖G(z; w)‖∞ as residual() has it, from the solve
+                res = self.block.last_residual  # inf also where z is not finite, as residual() has it
+                return self._judge_newton(z, it, res)
         else:
             z = self.newton(z0, w).full().ravel()
             it = int(self.newton.stats().get("iter_count", 0))
             self.factorisations += it
-        res = self.residual(z, w)
+        return self._judge_newton(z, it, self.residual(z, w))
+
+    def _judge_newton(self, z, it: int, res: float) -> Attempt:
         if self.accepted(res):
             return Attempt(z, True, Status.SUCCESS, "newton", it)
         status = Status.MAX_ITERATIONS if it >= self.options.newton.max_iter else Status.RESIDUAL_TOO_LARGE
@@ -151,21 +164,48 @@ class RodSolvers:
         and the frame gap of :mod:`prbcas.spatial.frame_check`."""
         col, tol = self.col, self.options.resolution_tol
         S = col.rod.length
-        gap = float(col.resolution_gap(z[None])[0])
+        if isinstance(self.block, CompiledBlockNewton):  # the same quadrature, compiled
+            gap = self.block.resolution_gap(z)
+        else:
+            gap = float(col.resolution_gap(z[None])[0])
         if gap > tol * S:
             return False, (f"mesh too coarse: the tip moves by {gap / S:.2g}·S between Gauss rules (tolerance "
                            f"{tol:g}·S); refine the mesh (more intervals than {col.mesh.intervals})")
         if w is None:
             return True, ""
+        if self._frame_settled(w):
+            return True, ""
         return frame_resolution(col, z, w, tol)
+
+    def _frame_settled(self, w) -> bool:
+        """True where :func:`frame_resolution`'s shortcut surely holds for the tip wrench ``w``: its bound
+        h·(|M| + S·|F|)/min K + turn0 (:meth:`RodCollocation.frame_turn_bound`), computed with scalars, lies
+        1e-9 (relative; far above the round-off between the two evaluations) below the largest bound both of
+        the shortcut's tests pass (the predicted error grows with the bound). Elsewhere (and for loads along
+        the rod) :func:`frame_resolution` decides, as before."""
+        col = self.col
+        if not isinstance(col, RodCollocation) or len(w) != 6:
+            return False
+        if not hasattr(self, "_frame_terms"):
+            col.frame_turn_bound(np.zeros(6))  # builds (turn0, min K) once
+            turn0, k_min = col.cached("frame_turn_bound", lambda: None)
+            K, d = col.mesh.intervals, col.mesh.degree
+            unit = predicted_frame_error(K, d, 2.0)  # = K·c: the error model is K·c·(bound/2)^(2d+1)
+            largest = min(Mesh.MAX_TURN_PER_DEGREE * d,
+                          2.0 * (FRAME_SHORTCUT * self.options.resolution_tol / unit) ** (1.0 / (2 * d + 1)))
+            self._frame_terms = (turn0, col.h / k_min, col.rod.length, largest * (1 - 1e-9))
+        turn0, slope, S, largest = self._frame_terms
+        fx, fy, fz, mx, my, mz = np.asarray(w, dtype=float).tolist()
+        return slope * (math.hypot(mx, my, mz) + S * math.hypot(fx, fy, fz)) + turn0 <= largest
 
     @property
     def stability(self) -> RodStability | None:
         """The stability test of this collocation (:mod:`prbcas.spatial.stability`), built on first use;
         None if no chain of the test follows the unloaded rod."""
-        if isinstance(self.col, RodCollocation):
-            return stability_for(self.col, unloaded_outcome(self).z, self.options)
-        return loaded_stability_for(self.col, unloaded_outcome(self).z, self.options)
+        if not hasattr(self, "_stability"):
+            find = stability_for if isinstance(self.col, RodCollocation) else loaded_stability_for
+            self._stability = find(self.col, unloaded_outcome(self).z, self.options)
+        return self._stability
 
     def assess(self, z, w) -> Verdict:
         """The stability :class:`Verdict` of the solution ``z`` under ``w`` (stable at w = 0: A = K)."""
