@@ -196,8 +196,12 @@ def solve_contact(beam, wrench, obstacles, mesh=None, options=None, point_loads=
     -------
     ContactSolution
         ``success`` False (with the status and a message) when the contact conditions are not met, a
-        contact pulls or the member penetrates an obstacle by more than ``tol`` mm.
+        contact pulls or the member penetrates an obstacle by more than ``tol`` mm; :attr:`Status.UNSTABLE`
+        when it is not a stable constrained minimum (``stable``, ``min_eigenvalue``, ``stability``:
+        :func:`prbcas.planar.contact_stability.judge`).
     """
+    from .contact_stability import judge  # the second-order test of the constrained minimum
+
     obstacles = check_obstacles(obstacles)
     check_clear(beam, obstacles, mesh)
     base = _solve_beam(beam, wrench, mesh, options=options, point_loads=point_loads, distributed=distributed)
@@ -208,18 +212,18 @@ def solve_contact(beam, wrench, obstacles, mesh=None, options=None, point_loads=
             and all(c.kind != "line" for c in guess.contacts)):
         warm = [ContactGuess(c.obstacle, np.array([c.s]), np.array([c.magnitude]), c.kind == "tip")
                 for c in guess.contacts]
-        out = _refined(ctx, z0, warm, guess)
+        out = judge(_refined(ctx, z0, warm, guess))
         if out.success:
             return out
     p = base.wrench if base.parameters is None else base.parameters
     z, guesses, ok, why = detect(col, p, obstacles, z0)
     if not ok:
-        return _finish(base, [], obstacles, point_loads, False, Status.INFEASIBLE,
-                       f"the constrained energy minimisation failed ({why})", tol)
+        return judge(_finish(base, [], obstacles, point_loads, False, Status.INFEASIBLE,
+                             f"the constrained energy minimisation failed ({why})", tol))
     if not guesses:  # untouched: the solve without obstacles itself
-        return _finish(base, [], obstacles, point_loads, True, base.status, base.message, tol)
+        return judge(_finish(base, [], obstacles, point_loads, True, base.status, base.message, tol))
     near = BeamSolution(col, base.wrench, z, True, Status.SUCCESS, 0, "ipopt", why, parameters=base.parameters)
-    return _refined(ctx, z, guesses, near)
+    return judge(_refined(ctx, z, guesses, near))
 
 
 def _refined(ctx, z, guesses, near) -> ContactSolution:

@@ -11,6 +11,11 @@ kept outside) the gap of the link's point nearest the centre (the projection, cl
 IPOPT solves it from φ0; the multiplier λ ≥ 0 of an active constraint is the contact force (N)
 along ∇g at that point, reported as :class:`prbcas.planar.contact.Contact` with the arc s measured
 along the chain (l0 + Σ l_j + t·l_i).
+
+IPOPT's point is then tested for stability as a *constrained* minimum (the free chain's test would
+take the contact forces for dead loads): the Hessian of the Lagrangian projected on the null space of
+the active contacts' gradients, :mod:`prbcas.planar.chain.contact_stability`; where it is not positive
+definite the result is ``success`` False with :attr:`Status.UNSTABLE`.
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ import numpy as np
 from ...core.status import Status
 from ...obstacles import Circle, Point, Wall, check_obstacles
 from ..contact import Contact
+from .contact_stability import chain_contact_stability
 
 __all__ = ["ChainContactEquilibrium", "chain_contact_equilibrium"]
 
@@ -30,7 +36,10 @@ __all__ = ["ChainContactEquilibrium", "chain_contact_equilibrium"]
 @dataclass
 class ChainContactEquilibrium:
     """A chain equilibrium against obstacles: ``phi`` (n,), ``tip`` (3,), ``contacts``, ``success``,
-    ``status``, ``message``, ``energy`` (N·mm), ``penetration`` (the largest of the links, mm)."""
+    ``status``, ``message``, ``energy`` (N·mm), ``penetration`` (the largest of the links, mm);
+    ``stable`` (None where not tested: IPOPT failed or a link penetrates), ``min_eigenvalue`` (the
+    smallest eigenvalue of the projected Hessian of the Lagrangian, N·mm/rad²) and ``stability`` (the
+    :class:`~prbcas.planar.chain.contact_stability.ChainContactStability`) of the constrained test."""
 
     phi: np.ndarray
     tip: np.ndarray
@@ -40,6 +49,9 @@ class ChainContactEquilibrium:
     energy: float
     contacts: list = field(default_factory=list)
     penetration: float = 0.0
+    stable: bool | None = None
+    min_eigenvalue: float = float("nan")
+    stability: object = field(default=None, repr=False)
 
     @property
     def tip_position(self) -> np.ndarray:
@@ -105,6 +117,8 @@ def chain_contact_equilibrium(model, wrench, obstacles, guess=None, active_tol: 
     Returns
     -------
     ChainContactEquilibrium
+        ``success`` True only for a converged, non-penetrating *and* stable constrained equilibrium
+        (``stable``; :attr:`Status.UNSTABLE` otherwise).
     """
     obstacles = check_obstacles(obstacles)
     for o in obstacles:
@@ -142,8 +156,15 @@ def chain_contact_equilibrium(model, wrench, obstacles, guess=None, active_tol: 
     status = Status.SUCCESS if ok else Status.INFEASIBLE
     msg = str(stats["return_status"]) + ("" if pen <= 1e-9 else f"; a link penetrates by {pen:.3g} mm")
     energy = float(model.function("energy")(phi, w, model.parameters))
-    return ChainContactEquilibrium(phi, model.tip(phi), ok, status, msg, energy,
-                                   sorted(contacts, key=lambda c: c.s), pen)
+    out = ChainContactEquilibrium(phi, model.tip(phi), ok, status, msg, energy,
+                                  sorted(contacts, key=lambda c: c.s), pen)
+    if ok:  # the second-order test of the constrained minimum
+        out.stability = chain_contact_stability(model, w, obstacles, phi)
+        out.stable, out.min_eigenvalue = out.stability.stable, out.stability.min_eigenvalue
+        if not out.stable:
+            out.success, out.status = False, Status.UNSTABLE
+            out.message = f"{msg}; {out.stability.message}"
+    return out
 
 
 def _penetration(model, obstacles, phi) -> float:
