@@ -46,7 +46,7 @@ from ..obstacles import Circle, Point, Wall
 from .contact_detect import position_operators
 from .lagrange import lagrange_basis
 
-__all__ = ["ContactStability", "contact_stability", "judge", "STABILITY_TOL"]
+__all__ = ["ContactStability", "contact_stability", "lagrangian_hessian", "judge", "STABILITY_TOL"]
 
 #: Stable when μ exceeds this times EI/S² (N).
 STABILITY_TOL = 1e-9
@@ -131,17 +131,11 @@ def _terms(c, r_z, th_z, kappa, theta, S):
     return (r_z.T @ n)[None, :], corr
 
 
-def contact_stability(sol, weak_tol: float | None = None) -> ContactStability:
-    """The second-order test of the constrained minimum at the contact solution ``sol`` (module notes).
-
-    Parameters
-    ----------
-    sol : ContactSolution
-        A solution of :func:`prbcas.planar.contact.solve_contact` (its collocation carries the contact
-        forces as point loads), or any :class:`~prbcas.planar.solution.BeamSolution` with ``contacts``.
-    weak_tol : float, optional
-        λ at or below it is weakly active (default 1e-9 of the load's residual scale / S, N).
-    """
+def lagrangian_hessian(sol, weak_tol: float | None = None):
+    """The pieces of the test at the contact solution ``sol``: (H, A, M, weak) with H = ∇²L (n×n, N·mm),
+    A the gradients of the strongly active gaps (rows, or None), M the L² mass matrix of θ (mm) and
+    ``weak`` the indices of the weakly active contacts (module notes; ``weak_tol`` as in
+    :func:`contact_stability`)."""
     col, z = sol.collocation, np.asarray(sol.z, dtype=float)
     p = sol.wrench if sol.parameters is None else sol.parameters
     S = col.beam.length
@@ -160,15 +154,29 @@ def contact_stability(sol, weak_tol: float | None = None) -> ContactStability:
                 weak.append(i)
     B = np.asarray(ca.DM(col.check_operator).full())[:, 1:]
     M = B.T @ (col.check_weights[:, None] * B)
-    if rows:
-        A = np.vstack(rows)
-        Z = null_space(A / np.linalg.norm(A, axis=1, keepdims=True))
-    else:
-        Z = np.eye(H.shape[0])
+    return H, (np.vstack(rows) if rows else None), M, weak
+
+
+def contact_stability(sol, weak_tol: float | None = None) -> ContactStability:
+    """The second-order test of the constrained minimum at the contact solution ``sol`` (module notes).
+
+    Dense linear algebra on the n = K·d nodal angles (O(n³); the contacts couple every node before them).
+
+    Parameters
+    ----------
+    sol : ContactSolution
+        A solution of :func:`prbcas.planar.contact.solve_contact` (its collocation carries the contact
+        forces as point loads), or any :class:`~prbcas.planar.solution.BeamSolution` with ``contacts``.
+    weak_tol : float, optional
+        λ at or below it is weakly active (default 1e-9 of the load's residual scale / S, N).
+    """
+    H, A, M, weak = lagrangian_hessian(sol, weak_tol)
+    Z = np.eye(H.shape[0]) if A is None else null_space(A / np.linalg.norm(A, axis=1, keepdims=True))
     if Z.shape[1] == 0:
         return ContactStability(True, np.inf, 0, weak)
     mu = float(eigh(Z.T @ H @ Z, Z.T @ M @ Z, eigvals_only=True)[0])
-    scale = float(np.max(col.EI_quad)) / S ** 2
+    col = sol.collocation
+    scale = float(np.max(col.EI_quad)) / col.beam.length ** 2
     return ContactStability(bool(mu > STABILITY_TOL * scale), mu, int(Z.shape[1]), weak)
 
 
