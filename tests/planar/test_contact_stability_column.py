@@ -53,8 +53,7 @@ def _wall(length):
     return prbcas.Wall((length, -DELTA), NORMAL)
 
 
-@pytest.fixture(scope="module")
-def column():
+def held_sweep():
     """The catheter's sweep P = 0 … 0.95 P_cp with the tip on the wall (one branch, each load from the last)."""
     beam = prbcas.Beam.catheter()
     EI, S = beam.EI(0.0), beam.length
@@ -62,6 +61,11 @@ def column():
     factors = np.linspace(0.0, 0.95, 12)
     res = prbcas.solve_beams(beam, [[-f * p_cp, FY, 0.0] for f in factors], obstacles=[_wall(S)])
     return beam, p_cp, factors, res
+
+
+@pytest.fixture(scope="module")
+def column():
+    return held_sweep()
 
 
 def _imperfection(sol, P, lam):
