@@ -194,13 +194,17 @@ def test_held_column_above_its_critical_load_loses_energy_by_brute_force():
 # -- the chain ------------------------------------------------------------------------------------------
 
 def _chain_gap(model, o, phi):
-    """The smallest gap of the chain's links to obstacle o, by a dense sampling of every link refined by scipy."""
+    """The smallest gap of the chain's links to obstacle o, by a dense sampling of every link refined by scipy
+    (a wall's gap is linear along a link: the sampled ends are exact)."""
     pts = model.joints(phi)
     best = np.inf
     for a, b in zip(pts[1:-1], pts[2:]):
         t = np.linspace(0.0, 1.0, 201)
         g = o.gaps(a + t[:, None] * (b - a))
         k = int(np.argmin(g))
+        if isinstance(o, Wall):  # linear along a link: its ends, sampled, are its extremes
+            best = min(best, g.min())
+            continue
         r = minimize_scalar(lambda x, a=a, b=b: float(o.gaps((a + x * (b - a))[None])[0]),
                             bounds=(t[max(k - 1, 0)], t[min(k + 1, 200)]), method="bounded", options={"xatol": 1e-14})
         best = min(best, g.min(), r.fun)
@@ -275,3 +279,40 @@ def test_chain_held_column_by_brute_force():
             assert found >= energy(phi) - 1e-14 * abs(energy(phi))
         else:  # at least a quarter of the ½|μ|ρ² that the lowest direction on the wall gives
             assert found < energy(phi) - 0.125 * abs(mu) * rho ** 2
+
+
+# -- weakly active contacts -----------------------------------------------------------------------------
+
+def test_weakly_active_contacts_are_left_free(beam):
+    """A contact that touches without force (λ ≈ 0) is not projected out: the test is then the free member's.
+
+    The chain's free Hessian is :func:`prbcas.planar.chain.inertia.stiffness_matrix` (K − ∂(Jᵀw)/∂φ, its own
+    closed form); the continuum's the dead-load collocation Hessian with the L² mass matrix of θ, from
+    the collocation's operators (not the module under test)."""
+    import types
+
+    import casadi as ca
+    from scipy.linalg import eigh
+
+    from prbcas.planar.chain.inertia import stiffness_matrix
+    from prbcas.planar.contact import Contact
+    from prbcas.planar.contact_stability import contact_stability
+
+    w = [0.0, 0.05, 0.0]
+    free = CHAIN.equilibrium(w)
+    tip = CHAIN.tip(free.phi)
+    wall = Wall((0.0, tip[1]), (0.0, -1.0))  # through the free tip: touching, no force
+    st = chain_contact_stability(CHAIN, w, [wall], free.phi)
+    assert st.features == [("vertex", 0, 4)] and st.weak == [0] and st.free == CHAIN.dof
+    assert abs(st.min_eigenvalue - np.linalg.eigvalsh(stiffness_matrix(CHAIN, free.phi, w))[0]) <= 1e-9 * 20.0
+    sol = prbcas.solve_beam(beam, w)
+    wall = Wall((0.0, sol.tip[1]), (0.0, -1.0))
+    view = types.SimpleNamespace(collocation=sol.collocation, z=sol.z, wrench=sol.wrench, parameters=None,
+                                 contacts=[Contact(0, S, np.zeros(2), sol.tip[:2], "tip", wall)])
+    cs = contact_stability(view)
+    col = sol.collocation
+    B = np.asarray(ca.DM(col.check_operator).full())[:, 1:]
+    M = B.T @ (col.check_weights[:, None] * B)
+    H = np.asarray(ca.DM(col.hessian(sol.z, sol.wrench)).full())
+    assert cs.weak == [0] and cs.free == col.n_unknowns and cs.stable
+    assert abs(cs.min_eigenvalue - eigh(H, M, eigvals_only=True)[0]) <= 1e-9 * abs(cs.min_eigenvalue)
