@@ -23,6 +23,8 @@ A zero-radius pin (G not smooth on it) has the signed distance of the pin from t
 g = stat_s σν·(r − c), σ = sign(f·ν): ∇²L = ∇²Π_dead + λσ(θ_z aᵀ + a θ_zᵀ − κ a aᵀ), a = r_zᵀ t (the
 limit R → 0 of a post). At the tip (s_c = S, a boundary of the min) and at the check arcs of a line
 contact (fixed points) there is no envelope term; a pin holding the tip is the two conditions r(S) = c.
+A refined line contact on [s_a, s_b] is its end forces and its distributed reaction λ(s) lumped at
+Gauss points of the interval (:func:`point_constraints`).
 
 A contact with λ ≤ ``weak_tol`` is *weakly active*: its direction is left free (the test runs on
 the null space of the strongly active gradients only, larger than the critical cone), so a pass
@@ -131,6 +133,40 @@ def _terms(c, r_z, th_z, kappa, theta, S):
     return (r_z.T @ n)[None, :], corr
 
 
+def point_constraints(sol, contacts: list) -> tuple[list, list]:
+    """The contacts as point constraints with their multipliers, and the index of the contact each came from.
+
+    A refined line contact (``interval`` set, :mod:`prbcas.planar.contact_line`) is the continuum of
+    constraints g(r(s)) ≥ 0, s in [s_a, s_b], with multiplier λ(s) ds, plus its end forces: it becomes
+    its end forces and its distributed reaction lumped at Gauss–Legendre points of the interval
+    (d + 1 per mesh interval it overlaps, weights λ(s_q)·w_q), each a fixed material point (kind "line":
+    no envelope term, the contact extends rather than slides). Other contacts are kept as they are.
+    """
+    out, owner = [], []
+    col = sol.collocation
+    S = col.beam.length
+    knots = col.knot_s if hasattr(col, "knot_s") else np.linspace(0.0, S, col.n_intervals + 1)
+    for i, c in enumerate(contacts):
+        if c.kind != "line" or c.interval is None:
+            out.append(c)
+            owner.append(i)
+            continue
+        s_a, s_b = c.interval
+        spans = 1 + int(np.count_nonzero((knots > s_a) & (knots < s_b)))
+        x, w = np.polynomial.legendre.leggauss(spans * len(col.nodes_local))
+        sq, wq = s_a + (s_b - s_a) * (x + 1) / 2, w * (s_b - s_a) / 2
+        ends = [(s, np.asarray(f, dtype=float)) for s, f in zip((s_a, s_b), c.end_forces) if np.any(f)]
+        arcs = np.concatenate([sq, [s for s, _ in ends]])
+        points = np.asarray(sol.shape(arcs))[:, :2]
+        lam = np.asarray(c.distribution(sq), dtype=float) * wq
+        forces = [lq * nq for lq, nq in zip(lam, c.body.normal(points[:sq.size]))] + [f for _, f in ends]
+        for s, f, r in zip(arcs, forces, points):
+            kind = "tip" if s >= S else "line"
+            out.append(type(c)(c.obstacle, float(s), f, r, kind, c.body))
+            owner.append(i)
+    return out, owner
+
+
 def lagrangian_hessian(sol, weak_tol: float | None = None):
     """The pieces of the test at the contact solution ``sol``: (H, A, M, weak) with H = ∇²L (n×n, N·mm),
     A the gradients of the strongly active gaps (rows, or None), M the L² mass matrix of θ (mm) and
@@ -141,8 +177,8 @@ def lagrangian_hessian(sol, weak_tol: float | None = None):
     S = col.beam.length
     weak_tol = 1e-9 * float(col.parameter_scale(np.asarray(p, dtype=float))) / S if weak_tol is None else weak_tol
     H = np.asarray(ca.DM(col.hessian(z, p)).full())
-    contacts = list(getattr(sol, "contacts", []))
-    rows, weak = [], []
+    contacts, owner = point_constraints(sol, list(getattr(sol, "contacts", [])))
+    rows, weak = [], set()
     if contacts:
         r_z, th_z, kappa, theta = _pieces(col, z, [c.s for c in contacts])
         for i, c in enumerate(contacts):
@@ -151,7 +187,8 @@ def lagrangian_hessian(sol, weak_tol: float | None = None):
             if c.magnitude > weak_tol:
                 rows.append(g)
             else:
-                weak.append(i)
+                weak.add(owner[i])
+    weak = sorted(weak)
     B = np.asarray(ca.DM(col.check_operator).full())[:, 1:]
     M = B.T @ (col.check_weights[:, None] * B)
     return H, (np.vstack(rows) if rows else None), M, weak

@@ -143,3 +143,37 @@ def test_a_varying_section_keeps_the_discrete_line_contact():
                             distributed=(0.0, -Q))
     assert not sol.success and "discrete forces" in sol.message
     assert len(sol.contacts) > 4 and all(c.kind == "line" and c.interval is None for c in sol.contacts)
+
+
+def held_column_mu(s_a, r_a, m0, points=800):
+    """The smallest eigenvalue (N) of the lying member's second variation, by finite differences on the reference.
+
+    On the wall the member cannot move but slide along it, so an admissible δθ vanishes on [s_a, S] and at the
+    clamp, and keeps y(s_a): ∫₀^{s_a} cos θ δθ ds = 0 (x(s_a) may slide). The energy of the free part,
+    ∫½EIθ′² − n_y sin θ with n_y = R_a − q (s_a − s) (the loads beyond and the lift-off force), has the second
+    variation ∫EI δθ′² + n_y sin θ δθ² ds; μ is its minimum over ∫δθ² = 1 (second-order differences, the
+    constraint projected out with scipy's null space)."""
+    from scipy.linalg import eigh, null_space
+
+    def rhs(s, y):
+        return [y[1] / EI, -(r_a - Q * (s_a - s)) * np.cos(y[0])]
+
+    h = s_a / points
+    s = h * np.arange(1, points)
+    theta = solve_ivp(rhs, (0.0, s_a), [0.0, m0], method="DOP853", rtol=1e-12, atol=1e-14, t_eval=s).y[0]
+    K = (EI / h) * (2 * np.eye(s.size) - np.eye(s.size, k=1) - np.eye(s.size, k=-1))
+    K += np.diag(h * (r_a - Q * (s_a - s)) * np.sin(theta))
+    Z = null_space(h * np.cos(theta)[None, :])
+    return float(eigh(Z.T @ K @ Z, h * (Z.T @ Z), eigvals_only=True)[0])
+
+
+def test_the_lying_member_is_a_stable_constrained_minimum_with_the_second_variation_of_a_reference(reference,
+                                                                                                  lying):
+    s_a, r_a, _, _, m0 = reference
+    mu_ref = held_column_mu(s_a, r_a, m0)
+    # the small-angle limit: the clamped-clamped θ problem with ∫δθ = 0, whose lowest mode is sin(2πs/s_a)
+    assert mu_ref == pytest.approx(EI * (2 * np.pi / s_a) ** 2, rel=0.05)
+    for n, sol in lying.items():
+        assert sol.stable and sol.success and not sol.stability.weak
+        # the finite differences' error is about (2π h/s_a)²/12 ≈ 5e-6 relative; the collocation's is smaller
+        assert sol.min_eigenvalue == pytest.approx(mu_ref, rel=2e-5), n
