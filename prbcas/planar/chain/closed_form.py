@@ -83,6 +83,19 @@ class ChainArrays:
         lever = (W[:, 1:2] * c - W[:, 0:1] * s) * self.l
         return reverse_cumsum(lever) + W[:, 2:3]
 
+    def torques_from_chords(self, dx: np.ndarray, dy: np.ndarray, W: np.ndarray) -> np.ndarray:
+        """τ = J(φ)ᵀw (N×n), Eq. (7), with each link's direction given by a vector (dx_j, dy_j) along it
+        (any length): cos θ_j = dx_j/r_j, sin θ_j = dy_j/r_j, r_j = √(dx_j² + dy_j²), so
+        τ_i = m + Σ_{j≥i} (l_j/r_j)(fy dx_j − fx dy_j), with no trigonometric call. The chords of
+        Eq. (10) between consecutive joints on a shape are such vectors for the chain placed on it."""
+        lever = W[:, 1:2] * dx
+        lever -= W[:, 0:1] * dy
+        lever *= self.l
+        r = dx * dx
+        r += dy * dy
+        lever /= np.sqrt(r, out=r)  # not hypot, whose care for overflow costs ten times as much
+        return reverse_cumsum(lever) + W[:, 2:3]
+
     # -- potential, its gradient and Hessian in θ -----------------------------------------------
     def energy(self, Theta: np.ndarray, W: np.ndarray, cs=None) -> np.ndarray:
         """V = ½(φ − φ0)ᵀK(φ − φ0) − wᵀp̂ per row (N,)."""

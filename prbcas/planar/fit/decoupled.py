@@ -40,10 +40,11 @@ import numpy as np
 from ...core.status import Status
 from .. import BatchSolution, Beam, Mesh
 from ..chain import PRBModel
+from ..chain.equilibrium import chain_arrays
 from ..chain.member_loads import chain_length, load_torques
 from ..solve import solution_for
 from .errors import POOR_FIT_RESIDUAL, FitError, FitWarning
-from .joints import check_dof, check_lengths, inverse_kinematics, joint_arc_lengths
+from .joints import check_dof, check_lengths, chord_joint_angles, chord_vectors, inverse_kinematics, joint_arc_lengths
 
 #: The link-length rules of :func:`fit_prb` (module notes).
 LINKS = ("arc", "chord")
@@ -176,10 +177,11 @@ def fit_shapes(s: np.ndarray, unloaded: np.ndarray, shapes: np.ndarray, tip_angl
             bad = np.flatnonzero(l <= 1e-12 * length) + 1
             raise FitError(f"the unloaded centreline closes on itself over segments {bad.tolist()}: their chords "
                            "have zero length; use links='arc' or other segment lengths")
-    phi = inverse_kinematics(shapes)  # N×n, from the N×(n+1)×3 shapes
+    dx, dy = chord_vectors(shapes)  # the N×n chords of Eq. (10), shared by the angles and the torques
+    phi = chord_joint_angles(dx, dy, shapes[..., 2])  # N×n, from the N×(n+1)×3 shapes
     dphi = phi - phi0[None, :]
     provisional = PRBModel(l, np.ones(n), phi0, tip_offset)
-    tau = _joint_torques(provisional, phi, loads, s)
+    tau = _joint_torques(provisional, phi, loads, s, (dx, dy))
     k = eq14_stiffness(tau, dphi)
     residual = k[None, :] * dphi - tau
     rho = np.sqrt((residual**2).sum(axis=0) / np.maximum((tau**2).sum(axis=0), np.finfo(float).tiny))
@@ -206,10 +208,14 @@ def fit_shapes(s: np.ndarray, unloaded: np.ndarray, shapes: np.ndarray, tip_angl
     return PRBModel(l, k, phi0, tip_offset, info=info)
 
 
-def _joint_torques(provisional: PRBModel, phi: np.ndarray, loads, s: np.ndarray) -> np.ndarray:
-    """τ^q of Eq. (14): J(φ^q)ᵀ w^q for tip loads (Eq. 7), the torques of all loads with loads along the member."""
-    if loads.along.is_empty:
-        return provisional.torques(phi, loads.wrenches)  # J(φ^q)ᵀ w^q with this chain's links, N×n
+def _joint_torques(provisional: PRBModel, phi: np.ndarray, loads, s: np.ndarray, chords) -> np.ndarray:
+    """τ^q of Eq. (14): J(φ^q)ᵀ w^q for tip loads (Eq. 7), the torques of all loads with loads along the member.
+
+    For tip loads the link directions θ_j = φ_1 + … + φ_j are those of the chords (Δx, Δy) the angles
+    came from (Eq. 10), so their cosines and sines are Δx/r, Δy/r (no trigonometric call; equal to
+    cos/sin of the summed angles to round-off, ~n·ε·|θ|)."""
+    if loads.along.is_empty:  # J(φ^q)ᵀ w^q with this chain's links, N×n
+        return chain_arrays(provisional).torques_from_chords(*chords, loads.wrenches)
     layout = loads.along.layout(chain_length(s))
     return load_torques(provisional, phi, layout, loads.along.parameters(loads.wrenches), sigma=s)
 

@@ -69,11 +69,23 @@ def inverse_kinematics(points) -> np.ndarray:
     points = np.asarray(points, dtype=float)
     if points.shape[-1] not in (2, 3) or points.ndim < 2:
         raise ValueError(f"points must be (..., n+1, 2) or (..., n+1, 3) arrays, got shape {points.shape}")
+    dx, dy = chord_vectors(points)
+    return chord_joint_angles(dx, dy, points[..., 2] if points.shape[-1] == 3 else None, overwrite=True)
+
+
+def chord_vectors(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(Δx, Δy) of the n chords between consecutive points (..., n+1, ≥2): two (..., n) arrays."""
     x, y = points[..., 0], points[..., 1]
-    dx = np.subtract(x[..., 1:], x[..., :-1])
-    chord = np.arctan2(np.subtract(y[..., 1:], y[..., :-1]), dx, out=dx)  # in place: few large temporaries
-    if points.shape[-1] == 3:
-        tangent = points[..., 2]
+    return np.subtract(x[..., 1:], x[..., :-1]), np.subtract(y[..., 1:], y[..., :-1])
+
+
+def chord_joint_angles(dx: np.ndarray, dy: np.ndarray, tangent: np.ndarray | None = None,
+                       overwrite: bool = False) -> np.ndarray:
+    """Relative joint angles φ (Eq. 10) from the chords (Δx, Δy) (..., n) and, if given, the tangent θ(s)
+    at the n+1 points (..., n+1) that picks each chord's branch (:func:`inverse_kinematics`). With
+    ``overwrite`` the chord angles are written over ``dx`` (few large temporaries)."""
+    chord = np.arctan2(dy, dx, out=dx if overwrite else None)
+    if tangent is not None:
         turn = np.add(tangent[..., 1:], tangent[..., :-1])
         turn *= 0.5  # the mean of the end tangents
         turn -= chord

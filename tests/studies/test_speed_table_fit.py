@@ -1,0 +1,70 @@
+"""Row 4 of the speed table (issue 30): fit_prb at n = 100 from a solution, sped up, the same numbers.
+
+The fit now takes the link directions' cosines and sines from the chords of Eq. (10) (Δx/r, Δy/r)
+instead of cos/sin of the summed joint angles, and the shapes at the joint arcs take the half-angle
+cos/sin in the whole-interval sums too. The reference is the previous computation, kept here: the
+shapes with NumPy's cos/sin (the tip path of the shapes, ``tips=True``, unchanged), Eq. (10) by
+:func:`inverse_kinematics`, the torques τ = J(φ)ᵀw of Eq. (7) from cos/sin of θ = cumsum φ
+(:meth:`PRBModel.torques`) and Eq. (14). Required: joint angles within 1e-12 rad, stiffness within
+1e-10 relative (issue 30); the round-off of the two paths is ~n·ε·|θ| in the angles.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import prbcas
+from prbcas.planar.chain import PRBModel
+from prbcas.planar.chain.closed_form import ChainArrays
+from prbcas.planar.fit.decoupled import eq14_stiffness
+from prbcas.planar.fit.joints import inverse_kinematics
+
+
+def _previous_fit(sol, n: int, links: str):
+    """(φ per load, k) by the previous formulas (module notes)."""
+    S = sol.beam.length
+    s = np.linspace(0.0, S, n + 1)
+    shapes = sol.collocation.shape(sol.Z, s, tips=True)[0]  # NumPy cos/sin in every interval sum
+    unloaded = sol.unloaded.shape(s)
+    phi0 = inverse_kinematics(unloaded)
+    phi = inverse_kinematics(shapes)
+    l = np.diff(s) if links == "arc" else np.hypot(*np.diff(unloaded[:, :2], axis=0).T)
+    tau = PRBModel(l, np.ones(n), phi0, 0.0).torques(phi, sol.loads.wrenches)  # cos/sin of cumsum(φ)
+    return phi, eq14_stiffness(tau, phi - phi0)
+
+
+@pytest.fixture(scope="module")
+def ctr_solution():
+    beam = prbcas.Beam.ctr_inner_tube()
+    return prbcas.solve_beams(beam, prbcas.LoadSet.polar(f=(0, 0.0075, 4), psi=(0, 2 * np.pi, 9), m=(0, 0.2, 4)))
+
+
+@pytest.mark.parametrize("n, links", [(100, "arc"), (100, "chord"), (10, "arc")])
+def test_fit_prb_matches_the_previous_formulas(ctr_solution, n, links):
+    phi_ref, k_ref = _previous_fit(ctr_solution, n, links)
+    model = prbcas.fit_prb(ctr_solution.beam, dof=n, solution=ctr_solution, links=links)
+    phi = inverse_kinematics(ctr_solution.shape(np.linspace(0.0, ctr_solution.beam.length, n + 1)))
+    np.testing.assert_allclose(phi, phi_ref, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(model.stiffness, k_ref, rtol=1e-10, atol=0)
+
+
+def test_shapes_without_tips_equal_the_tip_path_to_round_off(ctr_solution):
+    S = ctr_solution.beam.length
+    s = np.linspace(0.0, S, 101)
+    fast = ctr_solution.shape(s)
+    ref = ctr_solution.collocation.shape(ctr_solution.Z, s, tips=True)[0]
+    assert np.abs(fast[..., :2] - ref[..., :2]).max() <= 16 * np.finfo(float).eps * S
+    np.testing.assert_array_equal(fast[..., 2], ref[..., 2])
+
+
+def test_torques_from_chords_equal_the_trigonometric_closed_form():
+    rng = np.random.default_rng(3)
+    n, N = 30, 200
+    theta = np.cumsum(rng.uniform(-0.5, 0.5, (N, n)), axis=1)
+    r = rng.uniform(0.1, 3.0, (N, n))  # chords of any length along the links
+    W = rng.normal(size=(N, 3))
+    chain = ChainArrays(rng.uniform(0.5, 2.0, n), np.ones(n), np.zeros(n), 0.0, 0.0)
+    ref = chain.torques(theta, W)  # cos/sin of the angles
+    got = chain.torques_from_chords(r * np.cos(theta), r * np.sin(theta), W)
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-13 * np.abs(ref).max())
