@@ -18,13 +18,14 @@ import prbcas
 from prbcas.planar.chain import PRBModel
 from prbcas.planar.chain.closed_form import ChainArrays
 from prbcas.planar.fit.decoupled import eq14_stiffness
-from prbcas.planar.fit.joints import inverse_kinematics
+from prbcas.planar.fit.joints import inverse_kinematics, joint_arc_lengths
 
 
 def _previous_fit(sol, n: int, links: str):
     """(φ per load, k) by the previous formulas (module notes)."""
     S = sol.beam.length
-    s = np.linspace(0.0, S, n + 1)
+    s = joint_arc_lengths(np.full(n, S / n))  # the fit's joint arcs to the last bit: k at n = 100 feels 1e-16 in s
+    s[-1] = S
     shapes = sol.collocation.shape(sol.Z, s, tips=True)[0]  # NumPy cos/sin in every interval sum
     unloaded = sol.unloaded.shape(s)
     phi0 = inverse_kinematics(unloaded)
@@ -44,7 +45,7 @@ def ctr_solution():
 def test_fit_prb_matches_the_previous_formulas(ctr_solution, n, links):
     phi_ref, k_ref = _previous_fit(ctr_solution, n, links)
     model = prbcas.fit_prb(ctr_solution.beam, dof=n, solution=ctr_solution, links=links)
-    phi = inverse_kinematics(ctr_solution.shape(np.linspace(0.0, ctr_solution.beam.length, n + 1)))
+    phi = inverse_kinematics(ctr_solution.shape(np.asarray(model.info["joint_arc_lengths"])))
     np.testing.assert_allclose(phi, phi_ref, rtol=0, atol=1e-12)
     np.testing.assert_allclose(model.stiffness, k_ref, rtol=1e-10, atol=0)
 
