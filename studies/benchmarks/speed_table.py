@@ -91,8 +91,8 @@ def profile(fn, groups: dict | None = None, top: int = 5) -> dict:
         def member(k, names=names):
             return f"{Path(k[0]).name}:{k[2]}" in names or k[2] in names
         # cumulative time of the group's outermost calls (a member called by a member is inside it)
-        out["groups"][label] = sum(v[3] for k, v in stats.items()
-                                   if member(k) and not any(member(c) for c in v[4])) / total
+        out["groups"][label] = sum(ct[3] for k, v in stats.items() if member(k)
+                                   for c, ct in v[4].items() if not member(c)) / total
     if groups:
         out["groups"]["rest"] = max(0.0, 1.0 - sum(out["groups"].values()))
     own = sorted(stats.items(), key=lambda kv: -kv[1][2])[:top]
@@ -210,7 +210,7 @@ def previous_fit(sol, n: int):
 
     s = joint_arc_lengths(np.full(n, sol.beam.length / n))  # the fit's arcs, to the last bit (k feels 1e-16)
     s[-1] = sol.beam.length
-    phi0 = inverse_kinematics(sol.unloaded.shape(s))
+    phi0 = inverse_kinematics(sol.unloaded.collocation.shape(sol.unloaded.z, s, tips=True)[0][0])
     phi = inverse_kinematics(sol.collocation.shape(sol.Z, s, tips=True)[0])
     tau = PRBModel(np.diff(s), np.ones(n), phi0, 0.0).torques(phi, sol.loads.wrenches)
     return phi, eq14_stiffness(tau, phi - phi0)

@@ -27,7 +27,7 @@ def _previous_fit(sol, n: int, links: str):
     s = joint_arc_lengths(np.full(n, S / n))  # the fit's joint arcs to the last bit: k at n = 100 feels 1e-16 in s
     s[-1] = S
     shapes = sol.collocation.shape(sol.Z, s, tips=True)[0]  # NumPy cos/sin in every interval sum
-    unloaded = sol.unloaded.shape(s)
+    unloaded = sol.unloaded.collocation.shape(sol.unloaded.z, s, tips=True)[0][0]
     phi0 = inverse_kinematics(unloaded)
     phi = inverse_kinematics(shapes)
     l = np.diff(s) if links == "arc" else np.hypot(*np.diff(unloaded[:, :2], axis=0).T)
