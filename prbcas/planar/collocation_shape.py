@@ -19,9 +19,8 @@ def cos_sin(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
     The same numbers to within 2 ulp of 1 (absolute), at a fraction of the cost: NumPy vectorises
     ``tan`` but not float64 ``cos``/``sin``, whose per-element cost dominated the shapes at many points.
-    Used for the partial intervals of :meth:`ShapeEvaluation.shape` (len(s)·d angles per load) and, when
-    no tip poses are asked for, its whole-interval sums; the tip poses every table is built from
-    (:meth:`ShapeEvaluation.tips`, ``shape(..., tips=True)``) keep ``cos``/``sin``.
+    Used for the partial intervals of :meth:`ShapeEvaluation.shape` (len(s)·d angles per load); the
+    whole-interval sums, which give the tip poses every table is built from, keep ``cos``/``sin``.
     """
     t = np.tan(0.5 * a)
     t2 = t * t
@@ -93,7 +92,7 @@ class ShapeEvaluation:
         for a in range(0, N, self.SHAPE_CHUNK):
             T = theta_t[:, a:a + self.SHAPE_CHUNK]
             # x, y at the start of every interval: cumulative sums of the per-interval Gauss rules
-            cx, cy = self._interval_sums(T, last, half_angle=not tips)
+            cx, cy = self._interval_sums(T, last)
             start_x = np.zeros((last, T.shape[1]))
             start_y = np.zeros((last, T.shape[1]))
             np.cumsum(cx[:-1], axis=0, out=start_x[1:])
@@ -125,17 +124,15 @@ class ShapeEvaluation:
         theta_t[1:] = Z.T
         return theta_t
 
-    def _interval_sums(self, T: np.ndarray, last: int, half_angle: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    def _interval_sums(self, T: np.ndarray, last: int) -> tuple[np.ndarray, np.ndarray]:
         """∫cos θ and ∫sin θ over each of the first ``last`` intervals by the d-point Gauss rule, for
-        the loads-last nodal values T: two last × n arrays. With ``half_angle``, cos and sin from
-        :func:`cos_sin` (the same to 2 ulp of 1, several times cheaper), else NumPy's."""
+        the loads-last nodal values T: two last × n arrays."""
         th_q = self._Lq @ T[self._node_index[:last]]  # last×d×n at the Gauss points
-        c, sn = cos_sin(th_q) if half_angle else (np.cos(th_q), np.sin(th_q))
         if not self.uniform:
             wq = self.widths[:last, None] * self.gauss_w[None, :]  # last×d
-            return np.einsum("kd,kdn->kn", wq, c), np.einsum("kd,kdn->kn", wq, sn)
+            return np.einsum("kd,kdn->kn", wq, np.cos(th_q)), np.einsum("kd,kdn->kn", wq, np.sin(th_q))
         wq = self.h * self.gauss_w
-        return wq @ c, wq @ sn
+        return wq @ np.cos(th_q), wq @ np.sin(th_q)
 
     def _at_points(self, Z: np.ndarray, L: np.ndarray) -> np.ndarray:
         """θ at p points per interval (L: p × (d+1)) for solutions Z (N×Kd): N × K·p, O(N·K)."""

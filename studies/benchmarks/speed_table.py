@@ -145,7 +145,9 @@ def row_planar(loads, repeats: int, reference, stride: int) -> dict:
     where = (f"per load, compiled C loop: {loop:.1f} µs = arithmetic floor {floor:.1f} µs ("
              + ", ".join(f"{k} {p['us_per_call'] * p['calls_per_load']:.1f}" for k, p in t["parts"].items())
              + f") + engine control flow {engine - floor:.1f} µs + Python {loop - engine:.1f} µs; "
-             f"solve_bvp {t['solve_bvp_us']:.0f} µs")
+             f"solve_bvp {t['solve_bvp_us']:.0f} µs, so ≥ 250× needs ≤ {t['solve_bvp_us'] / 250:.1f} µs per load"
+             + (": less than the compiled parts' arithmetic alone (the mesh's operations per load, "
+                "engine_profile.py)" if floor > t["solve_bvp_us"] / 250 else ""))
     return {"value": ratio, "met": ratio >= 250, "cell": f"{ratio:.0f}× ({t['solve_bvp_us']:.0f} µs vs {loop:.2f} µs "
             "per load)", "profile": where, "seconds": t, "checks": checks, "answers": {"row1_tips": sol.tips}}
 
@@ -175,7 +177,8 @@ def row_spatial(loads, repeats: int, reference, stride: int) -> dict:
     if not out["met"]:
         prof = profile(lambda: solve_rods(rod, W3))
         out["profile_detail"] = prof
-        out["profile"] = "solve_rods by own time: " + ", ".join(f"{k} {100 * v:.0f}%" for k, v in prof["top_own_time"])
+        out["profile"] = (f"≤ 3× needs ≤ {3 * t['planar'] / n * 1e6:.0f} µs per load; solve_rods by own time: "
+                          + ", ".join(f"{k} {100 * v:.0f}%" for k, v in prof["top_own_time"]))
     return out
 
 
@@ -330,7 +333,10 @@ def markdown(d: dict) -> str:
           f"\nMachine: {b['processor']}, {b['cpu_count']} CPUs, Python {b['python']}, CasADi {b['casadi']}, NumPy "
           f"{b['numpy']}; load average before {_load(b)}, after {_load(a)} ({b['date_utc']} to {a['date_utc']} "
           f"UTC). Rows 1, 2, 4: CPU time of this process, medians of {d['repeats']} alternating repeats; row 3: "
-          "medians of repeats (wall time); row 5: gcc's wall time.\n\n#### Where the time goes (rows not met)\n\n"]
+          "medians of repeats (wall time); row 5: gcc's wall time."
+          + (" **The machine was loaded** (other jobs running; load average above half the CPU count): the "
+             "times are indicative, the ratios measured side by side." if _loaded(b, a) else "")
+          + "\n\n#### Where the time goes (rows not met)\n\n"]
     md += [f"- row {n}: {r['profile']}\n" for n, r in d["rows"].items() if not r["met"] and "profile" in r]
     md.append("\n#### Accuracy checks\n\n")
     md.append(_bench.table(["row", "check", "value", "limit", "ok"],
@@ -339,6 +345,10 @@ def markdown(d: dict) -> str:
     md.append(f"\nAll checks pass: {'yes' if d['all_checks_ok'] else 'NO'}; answers against today's: "
               f"{d['reference'] or 'no stored reference'}.\n")
     return "".join(md)
+
+
+def _loaded(*machines) -> bool:
+    return any(m["load_average"] is not None and m["load_average"][0] > m["cpu_count"] / 2 for m in machines)
 
 
 def _load(m: dict) -> str:

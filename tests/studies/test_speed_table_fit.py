@@ -1,12 +1,14 @@
 """Row 4 of the speed table (issue 30): fit_prb at n = 100 from a solution, sped up, the same numbers.
 
 The fit now takes the link directions' cosines and sines from the chords of Eq. (10) (Δx/r, Δy/r)
-instead of cos/sin of the summed joint angles, and the shapes at the joint arcs take the half-angle
-cos/sin in the whole-interval sums too. The reference is the previous computation, kept here: the
-shapes with NumPy's cos/sin (the tip path of the shapes, ``tips=True``, unchanged), Eq. (10) by
+instead of cos/sin of the summed joint angles; the shapes at the joint arcs are those of before, bit
+for bit (the half-angle cos/sin in their whole-interval sums too would save another ~15% of the fit,
+but moves the stiffnesses by ~1e-12 relative, and Table IV's spread of k5-k10, a difference of
+nearly equal stiffnesses, by 4e-9 relative: past the studies' 1e-9). The reference is the previous
+computation, kept here: the shapes by the tip path (``tips=True``, NumPy's cos/sin), Eq. (10) by
 :func:`inverse_kinematics`, the torques τ = J(φ)ᵀw of Eq. (7) from cos/sin of θ = cumsum φ
 (:meth:`PRBModel.torques`) and Eq. (14). Required: joint angles within 1e-12 rad, stiffness within
-1e-10 relative (issue 30); the round-off of the two paths is ~n·ε·|θ| in the angles.
+1e-10 relative (issue 30); the two torque paths differ by round-off, ~n·ε·|θ|.
 """
 
 from __future__ import annotations
@@ -50,13 +52,10 @@ def test_fit_prb_matches_the_previous_formulas(ctr_solution, n, links):
     np.testing.assert_allclose(model.stiffness, k_ref, rtol=1e-10, atol=0)
 
 
-def test_shapes_without_tips_equal_the_tip_path_to_round_off(ctr_solution):
-    S = ctr_solution.beam.length
-    s = np.linspace(0.0, S, 101)
-    fast = ctr_solution.shape(s)
+def test_shapes_the_fit_uses_are_the_tip_path_s_bit_for_bit(ctr_solution):
+    s = np.linspace(0.0, ctr_solution.beam.length, 101)
     ref = ctr_solution.collocation.shape(ctr_solution.Z, s, tips=True)[0]
-    assert np.abs(fast[..., :2] - ref[..., :2]).max() <= 16 * np.finfo(float).eps * S
-    np.testing.assert_array_equal(fast[..., 2], ref[..., 2])
+    np.testing.assert_array_equal(ctr_solution.shape(s), ref)
 
 
 def test_torques_from_chords_equal_the_trigonometric_closed_form():
