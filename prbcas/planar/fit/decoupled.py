@@ -177,11 +177,9 @@ def fit_shapes(s: np.ndarray, unloaded: np.ndarray, shapes: np.ndarray, tip_angl
             bad = np.flatnonzero(l <= 1e-12 * length) + 1
             raise FitError(f"the unloaded centreline closes on itself over segments {bad.tolist()}: their chords "
                            "have zero length; use links='arc' or other segment lengths")
-    dx, dy = chord_vectors(shapes)  # the N×n chords of Eq. (10), shared by the angles and the torques
-    phi = chord_joint_angles(dx, dy, shapes[..., 2])  # N×n, from the N×(n+1)×3 shapes
-    dphi = phi - phi0[None, :]
     provisional = PRBModel(l, np.ones(n), phi0, tip_offset)
-    tau = _joint_torques(provisional, phi, loads, s, (dx, dy))
+    phi, tau = _angles_and_torques(provisional, shapes, loads, s)  # N×n each
+    dphi = phi - phi0[None, :]
     k = eq14_stiffness(tau, dphi)
     residual = k[None, :] * dphi - tau
     rho = np.sqrt((residual**2).sum(axis=0) / np.maximum((tau**2).sum(axis=0), np.finfo(float).tiny))
@@ -208,16 +206,31 @@ def fit_shapes(s: np.ndarray, unloaded: np.ndarray, shapes: np.ndarray, tip_angl
     return PRBModel(l, k, phi0, tip_offset, info=info)
 
 
-def _joint_torques(provisional: PRBModel, phi: np.ndarray, loads, s: np.ndarray, chords) -> np.ndarray:
-    """τ^q of Eq. (14): J(φ^q)ᵀ w^q for tip loads (Eq. 7), the torques of all loads with loads along the member.
+#: Loads per block of :func:`_angles_and_torques`: its temporaries (a few n-wide rows per load) stay in cache.
+BLOCK = 256
+
+
+def _angles_and_torques(provisional: PRBModel, shapes: np.ndarray, loads, s: np.ndarray):
+    """φ^q by Eq. (10) and τ^q of Eq. (14) (N×n each): J(φ^q)ᵀ w^q for tip loads (Eq. 7), the torques of
+    all loads with loads along the member.
 
     For tip loads the link directions θ_j = φ_1 + … + φ_j are those of the chords (Δx, Δy) the angles
-    came from (Eq. 10), so their cosines and sines are Δx/r, Δy/r (no trigonometric call; equal to
-    cos/sin of the summed angles to round-off, ~n·ε·|θ|)."""
-    if loads.along.is_empty:  # J(φ^q)ᵀ w^q with this chain's links, N×n
-        return chain_arrays(provisional).torques_from_chords(*chords, loads.wrenches)
-    layout = loads.along.layout(chain_length(s))
-    return load_torques(provisional, phi, layout, loads.along.parameters(loads.wrenches), sigma=s)
+    come from (Eq. 10), so their cosines and sines are Δx/r, Δy/r (no trigonometric call; equal to
+    cos/sin of the summed angles to round-off, ~n·ε·|θ|); both are computed in blocks of
+    :data:`BLOCK` loads (the same operations per load)."""
+    if not loads.along.is_empty:
+        phi = inverse_kinematics(shapes)
+        layout = loads.along.layout(chain_length(s))
+        return phi, load_torques(provisional, phi, layout, loads.along.parameters(loads.wrenches), sigma=s)
+    chain, W = chain_arrays(provisional), loads.wrenches
+    N, n = shapes.shape[0], shapes.shape[1] - 1
+    phi, tau = np.empty((N, n)), np.empty((N, n))
+    for a in range(0, N, BLOCK):
+        block = shapes[a:a + BLOCK]
+        dx, dy = chord_vectors(block)
+        phi[a:a + BLOCK] = chord_joint_angles(dx, dy, block[..., 2])
+        tau[a:a + BLOCK] = chain.torques_from_chords(dx, dy, W[a:a + BLOCK])
+    return phi, tau
 
 
 def eq14_stiffness(tau: np.ndarray, dphi: np.ndarray) -> np.ndarray:
