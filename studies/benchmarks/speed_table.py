@@ -221,7 +221,7 @@ def previous_fit(sol, n: int):
 
 FIT_GROUPS = {"shapes at the 101 joint arcs": {"collocation_shape.py:shape"},
               "Eq. (10) inverse kinematics": {"chord_joint_angles", "inverse_kinematics", "chord_vectors"},
-              "joint torques (Eq. 7)": {"_joint_torques"}, "Eq. (14)": {"eq14_stiffness"}}
+              "joint torques (Eq. 7)": {"torques_from_chords", "load_torques"}, "Eq. (14)": {"eq14_stiffness"}}
 
 
 def row_fit(loads, repeats: int, reference) -> dict:
@@ -242,7 +242,8 @@ def row_fit(loads, repeats: int, reference) -> dict:
     if reference is not None and reference.get("row4_n_loads") == len(loads):
         checks["stiffness vs today's (relative)"] = _check(
             np.max(np.abs(model.stiffness / np.asarray(reference["row4_k"]) - 1)), TIP_TOL)
-    prof = profile(lambda: prbcas.fit_prb(beam, dof=100, solution=sol), FIT_GROUPS)
+    prof = min((profile(lambda: prbcas.fit_prb(beam, dof=100, solution=sol), FIT_GROUPS) for _ in range(3)),
+               key=lambda p: p["total_s"])  # the least disturbed of three
     return {"value": ratio, "met": ratio <= 0.2, "seconds": t, "n_loads": len(loads), "checks": checks,
             "cell": f"{ratio:.3f}× ({t['fit']:.3f} s vs {t['solve']:.3f} s, {len(loads)} loads)",
             "profile": _profile_text(prof), "profile_detail": prof,
@@ -336,8 +337,9 @@ def markdown(d: dict) -> str:
           "medians of repeats (wall time); row 5: gcc's wall time."
           + (" **The machine was loaded** (other jobs running; load average above half the CPU count): the "
              "times are indicative, the ratios measured side by side." if _loaded(b, a) else "")
-          + "\n\n#### Where the time goes (rows not met)\n\n"]
-    md += [f"- row {n}: {r['profile']}\n" for n, r in d["rows"].items() if not r["met"] and "profile" in r]
+          + "\n\n#### Where the time goes (every row not met; rows 1 and 4 always)\n\n"]
+    md += [f"- row {n}{'' if not r['met'] else ' (met)'}: {r['profile']}\n" for n, r in d["rows"].items()
+           if "profile" in r]
     md.append("\n#### Accuracy checks\n\n")
     md.append(_bench.table(["row", "check", "value", "limit", "ok"],
                            [(n, k, f"{c['value']:.2e}", f"{c['limit']:.0e}", "yes" if c["ok"] else "NO")
