@@ -13,7 +13,7 @@ import numpy as np
 from .lagrange import lagrange_basis
 
 
-def cos_sin(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def cos_sin(a: np.ndarray, overwrite: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """(cos a, sin a) from one tangent of the half angle: with t = tan(a/2), cos a = (1 − t²)/(1 + t²)
     and sin a = 2t/(1 + t²), identities for every a (t stays finite in floating point).
 
@@ -21,13 +21,15 @@ def cos_sin(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     ``tan`` but not float64 ``cos``/``sin``, whose per-element cost dominated the shapes at many points.
     Used for the partial intervals of :meth:`ShapeEvaluation.shape` (len(s)·d angles per load); the
     whole-interval sums, which give the tip poses every table is built from, keep ``cos``/``sin``.
+    With ``overwrite`` the sine is written over ``a`` (a temporary of the caller's): fewer passes over
+    memory, the same numbers bit for bit.
     """
-    t = np.tan(0.5 * a)
+    t = np.multiply(a, 0.5, out=a if overwrite else None)
+    np.tan(t, out=t)
     t2 = t * t
-    inv = 1.0 + t2
+    inv = t2 + 1.0
     np.reciprocal(inv, out=inv)
-    t2 -= 1.0
-    np.negative(t2, out=t2)
+    np.subtract(1.0, t2, out=t2)
     t2 *= inv  # cos a
     t *= 2.0
     t *= inv  # sin a
@@ -99,7 +101,7 @@ class ShapeEvaluation:
             np.cumsum(cy[:-1], axis=0, out=start_y[1:])
             at = T[nodes_p]  # P×(d+1)×n: each point's interval
             ang = Lp @ at  # P×d×n at the Gauss points of [s_k, s], batched matrix products
-            c, sn = cos_sin(ang)
+            c, sn = cos_sin(ang, overwrite=True)
             block = np.empty((3, s.size, T.shape[1]))  # x, y, θ per point and load, written out in one copy
             np.matmul(w_rows, c, out=block[0][:, None, :])
             np.matmul(w_rows, sn, out=block[1][:, None, :])

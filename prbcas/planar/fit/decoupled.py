@@ -182,7 +182,8 @@ def fit_shapes(s: np.ndarray, unloaded: np.ndarray, shapes: np.ndarray, tip_angl
     dphi = phi - phi0[None, :]
     k = eq14_stiffness(tau, dphi)
     residual = k[None, :] * dphi - tau
-    rho = np.sqrt((residual**2).sum(axis=0) / np.maximum((tau**2).sum(axis=0), np.finfo(float).tiny))
+    np.square(residual, out=residual)  # the squared residuals of Eq. (11), once for ρ and E_f
+    rho = np.sqrt(residual.sum(axis=0) / np.maximum((tau**2).sum(axis=0), np.finfo(float).tiny))
     N = phi.shape[0]
     info = {
         "method": "decoupled (Algorithm 2)",
@@ -195,7 +196,7 @@ def fit_shapes(s: np.ndarray, unloaded: np.ndarray, shapes: np.ndarray, tip_angl
         "joint_arc_lengths": s.tolist(),
         "n_loads": int(N),
         "n_failed": 0,
-        "E_f": float((residual**2).sum() / N),
+        "E_f": float(residual.sum() / N),
         "relative_residual": rho.tolist(),
         "fit_time": 0.0,
     }
