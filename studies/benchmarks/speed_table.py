@@ -64,7 +64,8 @@ TIP_TOL = 1e-10  # answers against today's: tips within 1e-10·S, other numbers 
 
 # -- measuring helpers -------------------------------------------------------------------------------------
 def alternating(fns: dict, repeats: int) -> dict:
-    """Median CPU seconds of each callable, called in turn ``repeats`` times (after one untimed call each)."""
+    """Median CPU seconds of each callable, called in turn ``repeats`` times (after one untimed call each),
+    and under ``<key>_min`` the least (the least disturbed by the other jobs of a shared machine)."""
     for f in fns.values():
         f()
     times = {k: [] for k in fns}
@@ -73,7 +74,7 @@ def alternating(fns: dict, repeats: int) -> dict:
             t0 = time.process_time()
             f()
             times[k].append(time.process_time() - t0)
-    return {k: float(np.median(v)) for k, v in times.items()}
+    return {**{k: float(np.median(v)) for k, v in times.items()}, **{f"{k}_min": min(v) for k, v in times.items()}}
 
 
 def profile(fn, groups: dict | None = None, top: int = 5) -> dict:
@@ -245,7 +246,8 @@ def row_fit(loads, repeats: int, reference) -> dict:
     prof = min((profile(lambda: prbcas.fit_prb(beam, dof=100, solution=sol), FIT_GROUPS) for _ in range(3)),
                key=lambda p: p["total_s"])  # the least disturbed of three
     return {"value": ratio, "met": ratio <= 0.2, "seconds": t, "n_loads": len(loads), "checks": checks,
-            "cell": f"{ratio:.3f}× ({t['fit']:.3f} s vs {t['solve']:.3f} s, {len(loads)} loads)",
+            "cell": f"{ratio:.3f}× ({t['fit']:.3f} s vs {t['solve']:.3f} s, {len(loads)} loads; least of the "
+                    f"repeats: {t['fit_min'] / t['solve_min']:.3f}×)",
             "profile": _profile_text(prof), "profile_detail": prof,
             "answers": {"row4_k": model.stiffness, "row4_n_loads": len(loads)}}
 
