@@ -181,9 +181,9 @@ def fit_shapes(s: np.ndarray, unloaded: np.ndarray, shapes: np.ndarray, tip_angl
     phi, tau = _angles_and_torques(provisional, shapes, loads, s)  # N×n each
     dphi = phi - phi0[None, :]
     k = eq14_stiffness(tau, dphi)
-    residual = k[None, :] * dphi - tau
-    np.square(residual, out=residual)  # the squared residuals of Eq. (11), once for ρ and E_f
-    rho = np.sqrt(residual.sum(axis=0) / np.maximum((tau**2).sum(axis=0), np.finfo(float).tiny))
+    sq = k[None, :] * dphi - tau
+    np.square(sq, out=sq)  # the squared residuals of Eq. (11), once for ρ and E_f
+    rho = np.sqrt(sq.sum(axis=0) / np.maximum((tau**2).sum(axis=0), np.finfo(float).tiny))
     N = phi.shape[0]
     info = {
         "method": "decoupled (Algorithm 2)",
@@ -196,7 +196,7 @@ def fit_shapes(s: np.ndarray, unloaded: np.ndarray, shapes: np.ndarray, tip_angl
         "joint_arc_lengths": s.tolist(),
         "n_loads": int(N),
         "n_failed": 0,
-        "E_f": float(residual.sum() / N),
+        "E_f": float(sq.sum() / N),
         "relative_residual": rho.tolist(),
         "fit_time": 0.0,
     }
