@@ -10,8 +10,9 @@ its answers and, for a row not met, the profile that says where the time goes:
    profile: the engine's arithmetic floor (compiled parts), control flow and Python per load.
 2. **spatial rod sweep per load against the planar sweep** on the same in-plane loads, through the
    public API: ``prbcas.solve_beams(Beam.ctr_inner_tube(), W)`` against
-   ``prbcas.spatial.solve_rods(Rod.ctr_inner_tube(), W3)`` with W3 = ``SpatialLoadSet.from_planar(W)``
-   (CPU time, medians of alternating repeats). Profile: cProfile of ``solve_rods``, by own time.
+   ``prbcas.spatial.solve_rods(Rod.ctr_inner_tube(), W3)`` with W3 = ``SpatialLoadSet.from_planar(W)``,
+   both compiled (the headline) and both interpreted (:func:`row_spatial`; CPU time, medians of
+   alternating repeats). Profile: cProfile of the compiled ``solve_rods``, by own time.
 3. **estimate_wrench_from_shape(method="prb")**, 25 points, n = 10, against the continuum estimator:
    :func:`studies.benchmarks.speed_round_three._estimator_row` (medians of repeats).
 4. **fit_prb at n = 100 from a solution** (the 6820 loads; ``--quick``: 84) against that solution's
@@ -153,33 +154,51 @@ def row_planar(loads, repeats: int, reference, stride: int) -> dict:
             "per load)", "profile": where, "seconds": t, "checks": checks, "answers": {"row1_tips": sol.tips}}
 
 
-def row_spatial(loads, repeats: int, reference, stride: int) -> dict:
-    """Row 2: solve_rods against solve_beams on the same in-plane loads (public API), per load."""
-    from prbcas.spatial import Rod, SpatialLoadSet, solve_rods
+def row_spatial(loads, repeats: int, reference, stride: int, compiled: bool = True) -> dict:
+    """Row 2: solve_rods against solve_beams on the same in-plane loads (public API), per load, like for like:
+    both compiled (the planar C loop, ``compiled=True``, against the rod's C block Newton,
+    ``RodNewtonOptions(compiled=True)``; the headline) and both interpreted (CasADi's VM against the rod's
+    NumPy block Newton, ``compiled=False``). A first compile of either happens before the timing. Without
+    ``compiled`` (``--quick``: no 30-s compile of the rod's engine) only the interpreted pair is measured."""
+    from prbcas.spatial import Rod, RodNewtonOptions, RodOptions, SpatialLoadSet, solve_rods
 
     beam, rod = prbcas.Beam.ctr_inner_tube(), Rod.ctr_inner_tube()
     W3 = SpatialLoadSet.from_planar(loads)
-    t = alternating({"planar": lambda: prbcas.solve_beams(beam, loads),
-                     "spatial": lambda: solve_rods(rod, W3)}, repeats)
-    ratio = t["spatial"] / t["planar"]
-    p, r = prbcas.solve_beams(beam, loads), solve_rods(rod, W3)
+    rod_c, rod_py = (RodOptions(newton=RodNewtonOptions(compiled=c)) for c in (compiled, False))
+    p, r = prbcas.solve_beams(beam, loads, compiled=compiled), solve_rods(rod, W3, options=rod_c)  # builds, compiles
+    runs = {"planar VM": lambda: prbcas.solve_beams(beam, loads, compiled=False),
+            "spatial NumPy": lambda: solve_rods(rod, W3, options=rod_py)}
+    if compiled:
+        runs.update({"planar": lambda: prbcas.solve_beams(beam, loads, compiled=True),
+                     "spatial": lambda: solve_rods(rod, W3, options=rod_c)})
+    t = alternating(runs, repeats)
+    head = ("spatial", "planar") if compiled else ("spatial NumPy", "planar VM")
+    ratio, ratio_vm = t[head[0]] / t[head[1]], t["spatial NumPy"] / t["planar VM"]
     tips = np.asarray(r.tip_positions)
     S = beam.length
     checks = {"spatial vs planar tip / S": _check(np.abs(tips[:, :2] - p.tips[:, :2]).max() / S, 1e-8),
               "out-of-plane tip / S": _check(np.abs(tips[:, 2]).max() / S, 1e-10),
               "all loads solved": _check(float(r.n_failed), 0.0)}
+    if compiled:  # the rod's two engines on the same loads
+        tips_py = np.asarray(solve_rods(rod, W3, options=rod_py).tip_positions)
+        checks["rod C vs NumPy engine tip / S"] = _check(np.abs(tips - tips_py).max() / S, 1e-10)
     today = _tips_against(reference, "row2_tips", tips, stride, S)
     if today is not None:
         checks["tips vs today's / S"] = today
     n = len(loads)
+    us = {k: v / n * 1e6 for k, v in t.items()}
     out = {"value": ratio, "met": ratio <= 3, "seconds": t,
-           "cell": f"{ratio:.1f}× ({t['spatial'] / n * 1e6:.0f} µs vs {t['planar'] / n * 1e6:.0f} µs per load)",
+           "cell": ((f"{ratio:.1f}× compiled ({us['spatial']:.0f} µs vs {us['planar']:.0f} µs per load); "
+                     if compiled else "")
+                    + f"{ratio_vm:.1f}× interpreted ({us['spatial NumPy']:.0f} vs {us['planar VM']:.0f} µs)"),
            "checks": checks, "answers": {"row2_tips": tips}}
     if not out["met"]:
-        prof = profile(lambda: solve_rods(rod, W3))
+        prof = profile(lambda: solve_rods(rod, W3, options=rod_c))
         out["profile_detail"] = prof
-        out["profile"] = (f"≤ 3× needs ≤ {3 * t['planar'] / n * 1e6:.0f} µs per load; solve_rods by own time: "
-                          + ", ".join(f"{k} {100 * v:.0f}%" for k, v in prof["top_own_time"]))
+        out["profile"] = (f"≤ 3× needs ≤ {3 * us[head[1]]:.0f} µs per load; solve_rods by own time: "
+                          + ", ".join(f"{k} {100 * v:.0f}%" for k, v in prof["top_own_time"])
+                          + " (the planar sweep runs a whole chunk of loads in one C call; the rod's fallback "
+                            "ladder, acceptance and checks stay in Python per load)")
     return out
 
 
@@ -306,7 +325,7 @@ def main(argv=None) -> dict:
     fit_loads = prbcas.LoadSet.polar(**QUICK_LOADS) if args.quick else all_loads
     rows = {}
     for num, run in ((1, lambda: row_planar(sub, args.repeats, reference, stride // 10)),
-                     (2, lambda: row_spatial(sub, args.repeats, reference, stride // 10)),
+                     (2, lambda: row_spatial(sub, args.repeats, reference, stride // 10, not args.quick)),
                      (3, lambda: row_estimator(args.repeats, reference)),
                      (4, lambda: row_fit(fit_loads, args.repeats, reference)),
                      (5, lambda: row_export((3, 10) if args.quick else (3, 10, 30)))):
