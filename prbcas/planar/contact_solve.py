@@ -70,6 +70,12 @@ class ContactBatch:
         return [s.status for s in self.solutions]
 
     @property
+    def stable(self) -> list:
+        """Per load, the constrained stability verdict (:mod:`prbcas.planar.contact_stability`): True, False,
+        or None where the solve failed (no equilibrium to test)."""
+        return [getattr(s, "stable", None) for s in self.solutions]
+
+    @property
     def tips(self) -> np.ndarray:
         """N×3 tip poses (NaN rows for failed loads)."""
         return np.array([s.tip if s.success else np.full(3, np.nan) for s in self.solutions])

@@ -15,7 +15,7 @@ def test_sweep_against_a_wall_matches_the_single_solves_and_the_tip_statics():
     wall = prbcas.Wall((0.0, 5.0), (0.0, -1.0))
     W = np.array([[0.0, 0.001, 0.0], [0.0, 0.01, 0.0], [0.0, 0.05, 0.0]])
     res = prbcas.solve_beams(beam, W, obstacles=[wall])
-    assert len(res) == 3 and res.success.all()
+    assert len(res) == 3 and res.success.all() and res.stable == [True, True, True]
     assert res.contacts[0] == []  # 0.001 N: the tip rises 2.4 mm, short of the wall
     for q in (1, 2):
         one = prbcas.solve_beam(beam, W[q], obstacles=[wall])
