@@ -73,8 +73,11 @@ def solve_rod(rod: Rod, wrench, mesh: Mesh | None = None, solver: str = "ipopt",
         callable or an expression string, as EI and κ0), finite on [0, S]. With loads along the rod
         the equations are those of :mod:`prbcas.spatial.collocation_loads` (a mesh knot at every load
         arc); without them, today's tip-wrench equations, unchanged.
-    obstacles : None
-        Refused with a ValueError: contact with obstacles is planar only (docs/contact.md).
+    obstacles : sequence of prbcas.obstacles Point/Wall/Cylinder (3-vectors), optional
+        Rigid frictionless obstacles (:mod:`prbcas.spatial.contact`): the result is then a
+        :class:`prbcas.spatial.contact.RodContactSolution` with ``contacts`` (each ``.s``, ``.force`` on the
+        rod (N, base frame), ``.point`` (mm), ``.kind``); ``guess`` is then a previous solution of the same
+        rod (its contacts start the active set). Without them, the solve is unchanged.
 
     Returns
     -------
@@ -82,9 +85,8 @@ def solve_rod(rod: Rod, wrench, mesh: Mesh | None = None, solver: str = "ipopt",
         ``status`` a :class:`prbcas.core.status.Status`, the detail in ``message``; the loads along the rod
         in ``point_loads`` and ``distributed`` (``parameters`` their vector).
     """
-    if obstacles is not None:  # docs/contact.md, Limits
-        raise ValueError("obstacles: contact is planar only in this release (prbcas.solve_beam(beam, ..., "
-                         "obstacles=...)); a Kirchhoff rod's contact needs the gap of a space curve to surfaces")
+    if obstacles is not None:
+        return _solve_contact(rod, wrench, mesh, solver, guess, options, point_loads, distributed, obstacles)
     _check_rod(rod)
     w = check_wrench(wrench)
     check_solver(solver)
@@ -99,6 +101,18 @@ def solve_rod(rod: Rod, wrench, mesh: Mesh | None = None, solver: str = "ipopt",
     z0 = check_guess(guess, z_unl)
     out = solve_load(sv, w, z0, z_unl, solver)  # the ladder, then the resolution post-check
     return RodSolution(col, w, out.z, out.success, out.status, out.iterations, out.solver, out.message)
+
+
+def _solve_contact(rod, wrench, mesh, solver, guess, options, point_loads, distributed, obstacles):
+    """:func:`solve_rod` against ``obstacles`` (:func:`prbcas.spatial.contact.solve_rod_contact`)."""
+    from .contact import solve_rod_contact
+
+    if guess is not None and not isinstance(guess, RodSolution):
+        raise ValueError("with obstacles, guess must be a prbcas.spatial.RodSolution of the same rod (a previous "
+                         f"solution), got {type(guess).__name__}")
+    base = solve_rod(rod, wrench, mesh, solver, None, options, point_loads=point_loads, distributed=distributed)
+    return solve_rod_contact(rod, base.wrench, obstacles, mesh, options, point_loads, distributed, guess=guess,
+                             base=base)
 
 
 def _solve_loaded(rod: Rod, w, layout, p, mesh, solver, guess, options) -> RodSolution:
@@ -206,7 +220,7 @@ def sweep_plan(col: RodCollocation, solver: str, options: RodOptions, chunk_size
 
 def solve_rods(rod: Rod, loads, mesh: Mesh | None = None, solver: str = "newton", executor=None,
                chunk_size: int | None = None, options: RodOptions | None = None,
-               progress: bool = False) -> RodBatchSolution:
+               progress: bool = False, *, obstacles=None) -> RodBatchSolution:
     """Solve the spatial rod for every wrench of a load set, warm-started along a continuation path.
 
     Loads are visited in :func:`continuation_order` and cut into chunks of ``chunk_size``; within a
@@ -232,10 +246,19 @@ def solve_rods(rod: Rod, loads, mesh: Mesh | None = None, solver: str = "newton"
     progress : bool
         Show a progress bar (tqdm) on stderr (serial executor only), as :func:`prbcas.solve_beams`.
 
+    obstacles : sequence of spatial obstacles, optional
+        With obstacles each load is solved by :func:`solve_rod` in the order given, from the previous
+        solution (one branch along a load path; ``executor`` and ``chunk_size`` unused; tip wrenches only):
+        a :class:`prbcas.spatial.contact_batch.RodContactBatch`. Without them, the sweep is unchanged.
+
     Returns
     -------
     RodBatchSolution
     """
+    if obstacles is not None:
+        from .contact_batch import solve_rods_contact
+
+        return solve_rods_contact(rod, loads, mesh, solver, options, obstacles)
     _check_rod(rod)
     loads = loads if isinstance(loads, SpatialLoadSet) else SpatialLoadSet(loads)
     check_solver(solver)

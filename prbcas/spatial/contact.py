@@ -1,0 +1,201 @@
+"""The spatial rod against rigid obstacles: contact arcs and forces found with the shape.
+
+A frictionless unilateral contact at arc s_c is a dead point force f = λ n̂ (λ ≥ 0, n̂ the obstacle's
+outward normal ∇g at the contact point) on the rod, a point load of
+:mod:`prbcas.spatial.collocation_loads` with a mesh knot at s_c; its conditions (r(s_c) on the obstacle, f
+along its normal, and in the span the tangency t(s_c)·n̂ = 0, at the tip s_c = S) are solved exactly by
+:mod:`prbcas.spatial.contact_refine` around the rod's own loaded solve.
+
+:func:`solve_rod_contact` finds which contacts are active by an active-set iteration on the rod's own
+solves: it solves without the obstacles; each run of sampled arcs where the rod penetrates an obstacle
+(g < −tol on a sampling of 20 arcs per collocation node) not yet held by a contact of that obstacle
+becomes a contact at the run's deepest arc (at the tip if that is the last sample), its force starting at
+zero along the normal there; all the contacts are then refined together. A contact that pulls (λ < 0) is
+released and the rest refined again; a penetration that remains adds a contact. A successful previous
+solution (``guess``) gives the first active set. Complementarity is checked at the end: every λ ≥ 0 and no
+penetration beyond ``tol`` (1e-9 mm) on the sampling. A failure is reported with its status and a message.
+
+Limits: a zero-radius :class:`~prbcas.obstacles.Point` is refused (a space curve passes a point in space
+generically, so it cannot hold the rod); line contact (the rod lying along an obstacle) is not refined: the
+active-set iteration then adds contacts up to its limit and reports the failure.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from ..core.status import Status
+from ..obstacles import Point, check_obstacles
+from .collocation import discretise_rod
+from .contact_refine import ContactProblem, plan_for
+from .solution import RodSolution
+from .solvers import solvers_for, unloaded_outcome
+
+__all__ = ["RodContact", "RodContactSolution", "solve_rod_contact", "check_clear", "penetration"]
+
+#: Penetration allowed by the complementarity check (mm).
+PENETRATION_TOL = 1e-9
+#: Rounds of the active-set iteration (each refines all its contacts).
+MAX_ROUNDS = 6
+
+
+@dataclass
+class RodContact:
+    """One contact: the obstacle (index and object), arc ``s`` (mm), ``force`` on the rod (N, base frame),
+    ``point`` on the centreline (mm); ``kind`` "point" or "tip"."""
+
+    obstacle: int
+    s: float
+    force: np.ndarray
+    point: np.ndarray
+    kind: str
+    body: object = field(default=None, repr=False)
+
+    @property
+    def magnitude(self) -> float:
+        """|force| = λ (N)."""
+        return float(np.linalg.norm(self.force))
+
+
+@dataclass
+class RodContactSolution(RodSolution):
+    """A :class:`RodSolution` against obstacles: ``contacts`` (:class:`RodContact`), ``obstacles``,
+    ``penetration`` (the largest on the sampling, mm). Its ``point_loads`` include the contact forces (the
+    solve behind it); ``applied_point_loads`` are the user's."""
+
+    contacts: list = field(default_factory=list)
+    obstacles: list = field(default_factory=list, repr=False)
+    penetration: float = 0.0
+    applied_point_loads: list = field(default_factory=list, repr=False)
+
+
+def _samples(sol, n: int | None = None) -> np.ndarray:
+    col = sol.collocation
+    n = n or 20 * (col.node_arclengths().size)
+    extra = [c.s for c in getattr(sol, "contacts", [])]
+    return np.unique(np.concatenate([np.linspace(0.0, sol.rod.length, n), extra]))
+
+
+def penetration(sol, obstacles) -> float:
+    """The largest penetration max(0, −g) (mm) of the centreline on the sampling of the module notes."""
+    pts = sol.shape(_samples(sol))
+    return max([0.0] + [float(np.max(-o.gaps(pts))) for o in obstacles])
+
+
+def check_clear(rod, obstacles, mesh=None, options=None) -> None:
+    """Refuse a zero-radius Point, and obstacles that the unloaded rod already penetrates (one line each)."""
+    for i, o in enumerate(obstacles):
+        if isinstance(o, Point) and o.radius == 0.0:
+            raise ValueError(f"obstacles: obstacle {i} ({o!r}) is a point in space, which a rod passes by (a space "
+                             "curve meets a point only by accident): give the Point a radius (a sphere)")
+    col = discretise_rod(rod, mesh)
+    z = unloaded_outcome(solvers_for(col, options)).z
+    s = np.linspace(0.0, rod.length, 20 * col.node_arclengths().size)
+    pts = col.evaluate(z, s)[0, :, 4:7]
+    for i, o in enumerate(obstacles):
+        g = o.gaps(pts)
+        if g.min() < -PENETRATION_TOL:
+            k = int(np.argmin(g))
+            raise ValueError(f"obstacle {i} ({o!r}) is penetrated by the unloaded rod (gap {g[k]:.3g} mm at "
+                             f"s = {s[k]:.4g} mm): place it outside the unloaded shape")
+
+
+def _runs(sol, obstacles, tol):
+    """[(obstacle, arc of the deepest sample, tip?, first arc, last arc)] of the runs of penetrating samples."""
+    s = _samples(sol)
+    pts = sol.shape(s)
+    out = []
+    for o, ob in enumerate(obstacles):
+        bad = np.flatnonzero(ob.gaps(pts) < -tol)
+        if bad.size == 0:
+            continue
+        g = ob.gaps(pts)
+        for run in np.split(bad, np.flatnonzero(np.diff(bad) > 1) + 1):
+            k = run[np.argmin(g[run])]
+            out.append((o, float(s[k]), bool(k == s.size - 1), float(s[run[0]]), float(s[run[-1]])))
+    return out
+
+
+def _force_scale(rod, wrench, point_loads, distributed) -> float:
+    """A force scale (N) of the load: |F| + Σ|f_j| + |M|/S, or EI/S² for a load without force."""
+    S = rod.length
+    f = np.linalg.norm(wrench[:3]) + np.linalg.norm(wrench[3:]) / S
+    f += sum(np.linalg.norm(np.asarray(row[1:4], float)) for row in (point_loads or []))
+    if distributed is not None and all(isinstance(q, (int, float)) for q in distributed):
+        f += np.linalg.norm(np.asarray(distributed, float)) * S
+    return float(f) if f > 0 else float(rod.stiffness([0.0])[0].min()) / S ** 2
+
+
+def solve_rod_contact(rod, wrench, obstacles, mesh=None, options=None, point_loads=None, distributed=None,
+                      tol: float = PENETRATION_TOL, guess=None, base: RodSolution | None = None):
+    """Solve the rod under ``wrench`` (and loads along it) against ``obstacles``: see the module notes.
+
+    ``base`` is the rod's solve without the obstacles (:func:`prbcas.spatial.solve.solve_rod`);
+    ``guess`` a previous :class:`RodContactSolution` of the same rod (its contacts are the first active set).
+
+    Returns
+    -------
+    RodContactSolution
+        ``success`` False (with the status and a message) when the contact conditions are not met, a
+        contact pulls or the rod penetrates an obstacle by more than ``tol`` mm.
+    """
+    obstacles = check_obstacles(obstacles, dim=3)
+    check_clear(rod, obstacles, mesh, options)
+    w = np.asarray(wrench, dtype=float)
+    if not base.success:
+        return _finish(base, [], obstacles, point_loads, False, base.status,
+                       f"the rod's solve without the obstacles failed ({base.message})", tol)
+    f_ref = _force_scale(rod, w, point_loads, distributed)
+    start = guess if isinstance(guess, RodContactSolution) and guess.success else base
+    active = [(c.obstacle, c.s, c.kind == "tip", c.magnitude, c.force / max(c.magnitude, 1e-300))
+              for c in getattr(start, "contacts", [])]
+    prob = ContactProblem(rod, w, obstacles, mesh, options, point_loads, distributed, start)
+    sol, ok, why = start, True, ""
+    for _ in range(MAX_ROUNDS):
+        held = [(o, s) for o, s, *_ in active]
+        for o, s_k, tip, a, b in _runs(sol, obstacles, tol):
+            if not any(oo == o and a - 0.02 * rod.length <= s <= b + 0.02 * rod.length for oo, s in held):
+                n0 = obstacles[o].normal(sol.shape([s_k]))[0]
+                active.append((o, rod.length if tip else s_k, tip, 0.0, n0))
+        if not active:
+            break
+        plans = [plan_for(o, tip, n0, max(lam, f_ref)) for o, _s, tip, lam, n0 in active]
+        u0 = np.concatenate([[lam / pl.f_ref, 0.0, 0.0] if tip else [s / rod.length, lam / pl.f_ref, 0.0, 0.0]
+                             for (o, s, tip, lam, _n), pl in zip(active, plans)])
+        prob.near = sol
+        u, new, ok = prob.newton(u0, plans)
+        active = [(o, s, pl.tip, lam, n) for (o, s, lam, n), pl in zip(prob.unpack(u, plans), plans)]
+        if not ok:
+            sol, why = new, f"the contact conditions were not met by Newton's method ({new.message})"
+            break
+        sol = new
+        if any(c[3] < 0.0 for c in active):  # a contact that pulls is released
+            active = [c for c in active if c[3] >= 0.0]
+            sol = sol if active else base
+            continue
+        if penetration(sol, obstacles) <= tol:
+            break
+    if not active:
+        return _finish(base, [], obstacles, point_loads, True, base.status, base.message, tol)
+    contacts = [RodContact(o, float(s), lam * n, sol.shape([s])[0], "tip" if s >= rod.length else "point",
+                           obstacles[o]) for o, s, _tip, lam, n in active]
+    if not ok:
+        return _finish(sol, contacts, obstacles, point_loads, False, Status.RESIDUAL_TOO_LARGE, why, tol)
+    return _finish(sol, contacts, obstacles, point_loads, True, sol.status, sol.message, tol)
+
+
+def _finish(sol, contacts, obstacles, point_loads, ok, status, message, tol) -> RodContactSolution:
+    kw = {f.name: getattr(sol, f.name) for f in fields(RodSolution) if f.init}
+    out = RodContactSolution(**kw, contacts=sorted(contacts, key=lambda c: c.s), obstacles=list(obstacles),
+                             applied_point_loads=list(point_loads or []))
+    out.penetration = penetration(out, obstacles)
+    pulls = [c for c in contacts if np.dot(c.force, c.body.normal([c.point])[0]) < -1e-12 * max(c.magnitude, 1.0)]
+    if ok and sol.success and out.penetration > tol:
+        ok, status = False, Status.INFEASIBLE
+        message = f"the rod penetrates an obstacle by {out.penetration:.3g} mm (> {tol:g} mm); {message}"
+    if ok and pulls:
+        ok, status, message = False, Status.INFEASIBLE, f"a contact pulls (at s = {pulls[0].s:.6g} mm); {message}"
+    out.success, out.status, out.message = bool(ok and sol.success), status if sol.success else sol.status, message
+    return out
