@@ -37,6 +37,8 @@ __all__ = ["RodContact", "RodContactSolution", "solve_rod_contact", "check_clear
 
 #: Penetration allowed by the complementarity check (mm).
 PENETRATION_TOL = 1e-9
+#: A free solve that penetrates deeper than this (times S) is not the start: the load is applied in steps.
+DEEP = 0.02
 #: Rounds of the active-set iteration (each refines all its contacts).
 MAX_ROUNDS = 6
 
@@ -134,6 +136,9 @@ def solve_rod_contact(rod, wrench, obstacles, mesh=None, options=None, point_loa
 
     ``base`` is the rod's solve without the obstacles (:func:`prbcas.spatial.solve.solve_rod`);
     ``guess`` a previous :class:`RodContactSolution` of the same rod (its contacts are the first active set).
+    Without a guess, if the free solve penetrates deeper than :data:`DEEP`·S or the active-set iteration from
+    it fails (a deep penetration can lead it to another equilibrium or none), the load is applied in steps
+    (:func:`_continued`), each from the last.
 
     Returns
     -------
@@ -143,6 +148,54 @@ def solve_rod_contact(rod, wrench, obstacles, mesh=None, options=None, point_loa
     """
     obstacles = check_obstacles(obstacles, dim=3)
     check_clear(rod, obstacles, mesh, options)
+    deep = base.success and guess is None and penetration(base, obstacles) > DEEP * rod.length
+    out = None if deep else _active_set(rod, wrench, obstacles, mesh, options, point_loads, distributed, tol, guess,
+                                        base)
+    if out is not None and (out.success or guess is not None or not base.success):
+        return out
+    return _continued(rod, wrench, obstacles, mesh, options, point_loads, distributed, tol, base, out)
+
+
+def _scaled(t, wrench, point_loads, distributed):
+    """The load times t: the wrench, the point loads' wrenches and the distributed force's numbers and callables
+    (a profile given as an expression string is kept whole)."""
+    pl = None if point_loads is None else [(row[0], *(t * np.asarray(row[1:], float))) for row in point_loads]
+    if distributed is None:
+        return t * np.asarray(wrench, float), pl, None
+    dist = tuple(q if isinstance(q, (str, bytes)) else ((lambda s, f=q: t * np.asarray(f(s), float))
+                                                         if callable(q) else t * float(q)) for q in distributed)
+    return t * np.asarray(wrench, float), pl, dist
+
+
+def _continued(rod, wrench, obstacles, mesh, options, point_loads, distributed, tol, base, failed):
+    """Load continuation t = 1/4, 1/2, … 1 (a failed step halved, down to 1/64), each step's contact solve
+    from the previous step's solution; the last step is the load itself (``base`` its free solve)."""
+    from .solve import solve_rod
+
+    t, dt, prev = 0.0, 0.25, None
+    while t < 1.0 and dt >= 1.0 / 64:
+        t1 = min(1.0, t + dt)
+        w1, pl1, d1 = _scaled(t1, wrench, point_loads, distributed)
+        b1 = base if t1 == 1.0 else solve_rod(rod, w1, mesh, "newton", None, options, point_loads=pl1,
+                                              distributed=d1)
+        out = _active_set(rod, w1, obstacles, mesh, options, pl1, d1, tol, prev, b1) if b1.success else b1
+        if out.success:
+            t, prev, dt = t1, out, min(2.0 * dt, 0.5)
+        else:
+            dt *= 0.5
+    if t == 1.0:
+        return prev
+    if failed is None:
+        failed = _finish(base, [], obstacles, point_loads, False, Status.INFEASIBLE, "no contact solution found", tol)
+    failed.message = f"{failed.message}; load continuation stalled at {t:.3g} of the load"
+    return failed
+
+
+def _active_set(rod, wrench, obstacles, mesh, options, point_loads, distributed, tol, guess, base):
+    """The active-set iteration of the module notes from ``guess`` (a contact solution) or the free solve ``base``.
+
+    Returns a :class:`RodContactSolution`.
+    """
     w = np.asarray(wrench, dtype=float)
     if not base.success:
         return _finish(base, [], obstacles, point_loads, False, base.status,

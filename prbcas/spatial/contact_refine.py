@@ -164,7 +164,7 @@ class ContactProblem:
             i += pl.size
         return J
 
-    def newton(self, u0, plans, max_iter: int = 30):
+    def newton(self, u0, plans, max_iter: int = 15):
         """Newton's method with a backtracking line search on ‖conditions‖: (u, solution, converged)."""
         u = np.array(u0, dtype=float)
         res, sol = self.evaluate(u, plans)
@@ -181,7 +181,7 @@ class ContactProblem:
             t, norm0 = 1.0, np.linalg.norm(res)
             while True:
                 res_t, sol_t = self.evaluate(u + t * du, plans)
-                if sol_t.success and np.linalg.norm(res_t) < (1.0 - 1e-4 * t) * norm0 or t < 1e-3:
+                if sol_t.success and np.linalg.norm(res_t) < (1.0 - 1e-4 * t) * norm0 or t < 0.05:
                     break
                 t *= 0.5
             u, res, sol = u + t * du, res_t, sol_t

@@ -105,8 +105,11 @@ def solve_rod(rod: Rod, wrench, mesh: Mesh | None = None, solver: str = "ipopt",
 
 def _solve_contact(rod, wrench, mesh, solver, guess, options, point_loads, distributed, obstacles):
     """:func:`solve_rod` against ``obstacles`` (:func:`prbcas.spatial.contact.solve_rod_contact`)."""
-    from .contact import solve_rod_contact
+    from ..obstacles import check_obstacles
+    from .contact import check_clear, solve_rod_contact
 
+    obstacles = check_obstacles(obstacles, dim=3)
+    check_clear(_check_rod(rod), obstacles, mesh, _check_options(options))
     if guess is not None and not isinstance(guess, RodSolution):
         raise ValueError("with obstacles, guess must be a prbcas.spatial.RodSolution of the same rod (a previous "
                          f"solution), got {type(guess).__name__}")
