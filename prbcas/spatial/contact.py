@@ -201,7 +201,8 @@ def _active_set(rod, wrench, obstacles, mesh, options, point_loads, distributed,
         return _finish(base, [], obstacles, point_loads, False, base.status,
                        f"the rod's solve without the obstacles failed ({base.message})", tol)
     f_ref = _force_scale(rod, w, point_loads, distributed)
-    start = guess if isinstance(guess, RodContactSolution) and guess.success else base
+    warm = isinstance(guess, RodContactSolution) and guess.success and guess.contacts
+    start = guess if warm else base
     active = [(c.obstacle, c.s, c.kind == "tip", c.magnitude, c.force / max(c.magnitude, 1e-300))
               for c in getattr(start, "contacts", [])]
     prob = ContactProblem(rod, w, obstacles, mesh, options, point_loads, distributed, start)
