@@ -6,7 +6,8 @@ m′ = −p′ × n, u = K⁻¹ Rᵀ m + u0, from the clamp (R(0) = [d1 d2 d3] =
 arc and F after it. For a contact in the span with a sphere (c, ρ) its unknowns are (m(0), s_c, f) and its
 conditions m(S) = M, r(s_c) − c − ρ f/|f| = 0 (the force along the outward normal at the contact point)
 and t(s_c)·f = 0 (tangency); with a wall (p, n̂) the unknowns are (m(0), s_c, λ), f = λ n̂, and the
-conditions m(S) = M, n̂·(r(s_c) − p) = 0, n̂·t(s_c) = 0; at the tip (m(0), λ) with n̂·(r(S) − p) = 0.
+conditions m(S) = M, n̂·(r(s_c) − p) = 0, n̂·t(s_c) = 0; at the tip (m(0), λ) with n̂·(r(S) − p) = 0; inside a
+tube at the tip (m(0), f) with the tip on the tube's wall and f along its inward normal.
 ``scipy.optimize.fsolve`` solves them (started from prbcas's answer, to land on the same branch; the
 residual is checked to 1e-10). It shares nothing with prbcas's contact solve but the Rod's K and u0.
 Tolerances are the issue's: 1e-6·S at the tip, 1e-5 (relative) in the contact arc and force.
@@ -19,8 +20,8 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import fsolve
 
-from prbcas.obstacles import Point, Wall
-from prbcas.spatial import Rod, solve_rod
+from prbcas.obstacles import Cylinder, Point, Wall
+from prbcas.spatial import Rod, solve_rod, solve_rods
 
 BASE = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
 ROD = Rod(50.0, (17.185, 25.0), 13.2)
@@ -144,3 +145,46 @@ def test_wall_matches_shooting(where):
                                        where == "tip")
     _check(sol, c, s_ref, f_ref, tip_ref)
     assert np.linalg.norm(sol.tip_position - free.tip_position) > 0.005 * S  # the wall moved the rod
+
+
+def shoot_tube_tip(wrench, point, axis, radius, guess):
+    """(f, tip position) of a tip contact inside the tube: unknowns (m(0), f), conditions m(S) = M,
+    |P(r(S) − p)| = ρ and f along the inward normal ν = −P(r(S) − p)/ρ (f·e = 0 for the two e across ν)."""
+    M, a = wrench[3:], axis / np.linalg.norm(axis)
+
+    def eqs(u):
+        _, b = _integrate(wrench, u[:3], u[3:6], S)
+        d = b[0:3] - point
+        across = d - (d @ a) * a
+        nu = -across / np.linalg.norm(across)
+        e1 = np.cross(nu, a)
+        e2 = np.cross(nu, e1)
+        return np.concatenate([b[12:15] - M, [np.linalg.norm(across) - radius, u[3:6] @ e1, u[3:6] @ e2]])
+
+    u = _solve(eqs, guess)
+    return u[3:6], _integrate(wrench, u[:3], u[3:6], S)[1][0:3]
+
+
+def test_tube_lumen_at_the_tip_matches_shooting():
+    """A straight tube about the x axis the free tip leaves: the tip held on its wall from inside."""
+    free = _free_point(50.0)[0]
+    tube = Cylinder((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), 0.97 * np.hypot(*free.tip_position[1:]))
+    sol = solve_rod(ROD, WRENCH, obstacles=[tube])
+    assert [c.kind for c in sol.contacts] == ["tip"], sol.contacts
+    c = sol.contacts[0]
+    f_ref, tip_ref = shoot_tube_tip(WRENCH, tube.point, tube.axis, tube.radius,
+                                    np.concatenate([sol.moment([0.0])[0], c.force]))
+    _check(sol, c, S, f_ref, tip_ref)
+
+
+def test_load_path_through_solve_rods():
+    """solve_rods along a load path: free at half the load, then the tip wall of the shooting reference."""
+    free = _free_point(50.0)[0]
+    normal = -np.array([0.2, 0.6, -0.8]) / np.linalg.norm([0.2, 0.6, -0.8])
+    wall = Wall(free.tip_position + 0.5 * normal, normal)
+    batch = solve_rods(ROD, np.array([0.3 * WRENCH, WRENCH]), obstacles=[wall])
+    assert batch.success.all() and batch.contacts[0] == [] and len(batch.contacts[1]) == 1
+    c = batch[1].contacts[0]
+    s_ref, f_ref, tip_ref = shoot_wall(WRENCH, wall.point, normal, _guess(batch[1], c, True), True)
+    _check(batch[1], c, s_ref, f_ref, tip_ref)
+    assert np.abs(batch.tip_positions[1] - tip_ref).max() <= 1e-6 * S
