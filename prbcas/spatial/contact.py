@@ -9,8 +9,9 @@ along its normal, and in the span the tangency t(s_c)·n̂ = 0, at the tip s_c =
 :func:`solve_rod_contact` finds which contacts are active by an active-set iteration on the rod's own
 solves: it solves without the obstacles; each run of sampled arcs where the rod penetrates an obstacle
 (g < −tol on a sampling of 20 arcs per collocation node) not yet held by a contact of that obstacle
-becomes a contact at the run's deepest arc (at the tip if that is the last sample), its force starting at
-zero along the normal there; all the contacts are then refined together. A contact that pulls (λ < 0) is
+(one within the run or two samples of it) becomes a contact at the run's deepest arc (at the tip if
+that is the last sample), its force starting at zero along the normal there; all the contacts are then
+refined together. A contact that pulls (λ < 0) is
 released and the rest refined again; a penetration that remains adds a contact. A successful previous
 solution (``guess``) gives the first active set. Complementarity is checked at the end: every λ ≥ 0 and no
 penetration beyond ``tol`` (1e-9 mm) on the sampling. A failure is reported with its status and a message.
@@ -206,11 +207,12 @@ def _active_set(rod, wrench, obstacles, mesh, options, point_loads, distributed,
     active = [(c.obstacle, c.s, c.kind == "tip", c.magnitude, c.force / max(c.magnitude, 1e-300))
               for c in getattr(start, "contacts", [])]
     prob = ContactProblem(rod, w, obstacles, mesh, options, point_loads, distributed, start)
-    sol, ok, why = start, True, ""
+    sol, ok, why, released = start, True, "", False
     for _ in range(MAX_ROUNDS):
         held = [(o, s) for o, s, *_ in active]
-        for o, s_k, tip, a, b in _runs(sol, obstacles, tol):
-            if not any(oo == o and a - 0.02 * rod.length <= s <= b + 0.02 * rod.length for oo, s in held):
+        margin = 2.0 * rod.length / _samples(sol).size  # two sample spacings
+        for o, s_k, tip, a, b in [] if released else _runs(sol, obstacles, tol):
+            if not any(oo == o and a - margin <= s <= b + margin for oo, s in held):
                 n0 = obstacles[o].normal(sol.shape([s_k]))[0]
                 active.append((o, rod.length if tip else s_k, tip, 0.0, n0))
         if not active:
@@ -225,9 +227,10 @@ def _active_set(rod, wrench, obstacles, mesh, options, point_loads, distributed,
             sol, why = new, f"the contact conditions were not met by Newton's method ({new.message})"
             break
         sol = new
-        if any(c[3] < 0.0 for c in active):  # a contact that pulls is released
+        released = any(c[3] < 0.0 for c in active)
+        if released:  # a contact that pulls is released, the rest refined before looking for new ones
             active = [c for c in active if c[3] >= 0.0]
-            sol = sol if active else base
+            sol, released = (sol, True) if active else (base, False)
             continue
         if penetration(sol, obstacles) <= tol:
             break
