@@ -10,17 +10,20 @@ the tolerance 1e-8·S of the tip and the contact arcs, and 1e-8 (relative) of th
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 import prbcas
 from prbcas.obstacles import Point, Wall
 from prbcas.spatial import Rod, solve_rod
 
 
-def test_wall_and_post_in_the_plane_match_the_planar_contact_solve():
+@pytest.mark.parametrize("fy", [0.05, 0.1])
+def test_wall_and_post_in_the_plane_match_the_planar_contact_solve(fy):
+    """Without the obstacles the rod would go 24 mm (fy = 0.05 N) and 28 mm (0.1 N) beyond the wall: the rod's
+    solve applies the load in steps, each from the last one's contacts."""
     beam = prbcas.Beam.catheter()
     S = beam.length
     rod = Rod.from_beam(beam, GJ=10.0)
-    fy = 0.05
     planar = prbcas.solve_beam(beam, [fy / 2, fy, 0.0], obstacles=[Wall((0.0, 8.0), (0.0, -1.0)),
                                                                    Point((25.0, 3.0), 1.0)])
     spatial = solve_rod(rod, [fy / 2, fy, 0.0, 0.0, 0.0, 0.0], obstacles=[Wall((0.0, 8.0, 0.0), (0.0, -1.0, 0.0)),
