@@ -28,7 +28,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from ..core.status import Status
-from ..obstacles import Point, check_obstacles
+from ..obstacles import Cylinder, Point, check_obstacles
 from .collocation import discretise_rod
 from .contact_refine import ContactProblem, plan_for
 from .solution import RodSolution
@@ -152,9 +152,30 @@ def solve_rod_contact(rod, wrench, obstacles, mesh=None, options=None, point_loa
     deep = base.success and guess is None and penetration(base, obstacles) > DEEP * rod.length
     out = None if deep else _active_set(rod, wrench, obstacles, mesh, options, point_loads, distributed, tol, guess,
                                         base)
-    if out is not None and (out.success or guess is not None or not base.success):
+    if out is not None and (guess is not None or not base.success):
+        return out
+    if out is not None and out.success and not _crossed(_unloaded_points(rod, mesh, options), out, obstacles):
         return out
     return _continued(rod, wrench, obstacles, mesh, options, point_loads, distributed, tol, base, out)
+
+
+def _unloaded_points(rod, mesh, options) -> np.ndarray:
+    col = discretise_rod(rod, mesh)
+    return col.evaluate(unloaded_outcome(solvers_for(col, options)).z, np.linspace(0.0, rod.length, 201))[0, :, 4:7]
+
+
+def _crossed(before, after, obstacles) -> bool:
+    """Whether the rod went through a sphere or a bar between the sampled points ``before`` and the solution
+    ``after``: a point moving straight between them passes within half the radius of its centre or axis (a
+    contact solve may land on the far side of a round obstacle, an equilibrium no load path reaches)."""
+    pts = after.shape(np.linspace(0.0, after.rod.length, 201))
+    for o in obstacles:
+        if not (isinstance(o, Point) or (isinstance(o, Cylinder) and not o.inside)):
+            continue
+        for t in np.linspace(0.0, 1.0, 21)[1:-1]:
+            if o.gaps((1.0 - t) * before + t * pts).min() < -0.5 * o.radius:
+                return True
+    return False
 
 
 def _scaled(t, wrench, point_loads, distributed):
@@ -180,7 +201,8 @@ def _continued(rod, wrench, obstacles, mesh, options, point_loads, distributed, 
         b1 = base if t1 == 1.0 else solve_rod(rod, w1, mesh, "newton", None, options, point_loads=pl1,
                                               distributed=d1)
         out = _active_set(rod, w1, obstacles, mesh, options, pl1, d1, tol, prev, b1) if b1.success else b1
-        if out.success:
+        before = _unloaded_points(rod, mesh, options) if prev is None else prev.shape(np.linspace(0.0, rod.length, 201))
+        if out.success and not _crossed(before, out, obstacles):
             t, prev, dt = t1, out, min(2.0 * dt, 0.5)
         else:
             dt *= 0.5
