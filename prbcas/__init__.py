@@ -35,7 +35,7 @@ try:  # the command's first 2 s go here: an interrupt is one line and exit 130, 
     from .io.export import export_model, read_model, write_model
     from .io.mjcf import to_mjcf
     from .io.urdf import to_urdf
-    from .obstacles import Circle, Point, Wall  # also makes prbcas.obstacles the module
+    from .obstacles import Circle, Cylinder, Point, Wall  # also makes prbcas.obstacles the module
     from .planar import BatchSolution, Beam, BeamSolution, Mesh
     from .planar.chain import Equilibrium, PRBModel, SingularConfigurationError, UnobservableWrenchWarning
     from .planar.config import load_config
@@ -63,7 +63,7 @@ __all__ = [
     "Status", "ContinuumOptions", "NewtonOptions", "IpoptOptions", "ChainOptions", "FitError", "FitWarning",
     "estimate_wrench_from_shape", "estimate_wrench_from_tip", "observability", "spatial",
     "SingularConfigurationError", "UnobservableWrenchWarning", "coarsest_mesh", "CoupledOptions", "RodOptions",
-    "RodNewtonOptions", "modes", "gravity_load", "obstacles", "Point", "Wall", "Circle",
+    "RodNewtonOptions", "modes", "gravity_load", "obstacles", "Point", "Wall", "Circle", "Cylinder",
     "estimate_contact_forces", "ContactEstimate",
 ]
 

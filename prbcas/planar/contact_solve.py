@@ -24,8 +24,8 @@ def _refuse_spatial(member) -> None:
     from .member import Beam
 
     if not isinstance(member, Beam):
-        raise ValueError(f"obstacles: contact is solved for the planar prbcas.Beam only, got {type(member).__name__} "
-                         "(the spatial rod's contact is not implemented)")
+        raise ValueError(f"obstacles: prbcas.solve_beam solves a planar prbcas.Beam, got {type(member).__name__} "
+                         "(a spatial rod's contact: prbcas.spatial.solve_rod(rod, wrench, obstacles=[...]))")
 
 
 def solve_beam(beam, wrench, mesh=None, solver: str = "newton", guess=None, options=None, *, obstacles=None,
