@@ -193,6 +193,11 @@ class RodNewtonOptions:
         one-off of tens of seconds) and a C compiler is found; None (default) uses a cached library
         when there is one (``PRBCAS_COMPILE=1``/``0`` in the environment: as True/False); False keeps
         the NumPy engine of :mod:`prbcas.spatial.newton`. Without a library the NumPy engine runs.
+    compile_from_loads : int
+        With ``compiled=None``, a sweep (``solve_rods``) of at least this many loads compiles the library
+        when none is cached, as the planar engine does from its own ``compile_from_loads``. Default
+        25000: the first compile costs about 30 s of CPU, and the C engine saves about 1.3 ms of CPU per
+        load (``studies/benchmarks/spatial_vs_planar.py``), so it pays from about that many loads.
     """
 
     abstol: float = 1e-13
@@ -202,6 +207,7 @@ class RodNewtonOptions:
     chord_rate: float = 0.3
     predict: bool = True
     compiled: bool | None = None
+    compile_from_loads: int = 25000
 
     def __post_init__(self):
         _check("abstol", self.abstol, "real", 0.0, 1e-3)
@@ -213,6 +219,7 @@ class RodNewtonOptions:
         _check("predict", self.predict, "bool")
         if self.compiled is not None:
             _check("compiled", self.compiled, "bool")
+        _check("compile_from_loads", self.compile_from_loads, "int", 0)
 
     def rootfinder_options(self) -> dict:
         """Options for ``casadi.rootfinder(..., "newton", ...)``."""

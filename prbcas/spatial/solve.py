@@ -272,7 +272,10 @@ def solve_rods(rod: Rod, loads, mesh: Mesh | None = None, solver: str = "newton"
     else:
         layout = loads.along.layout(rod.length)
         col, W = discretise_loaded_rod(rod, mesh, layout), loads.along.parameters(loads.wrenches)
-    z_unl = unloaded_outcome(solvers_for(col, options)).z
+    sv = solvers_for(col, options)
+    if W.shape[0] >= options.newton.compile_from_loads:  # built here, before chunks go to workers
+        sv.use_compiled()
+    z_unl = unloaded_outcome(sv).z
     t0 = time.perf_counter()
     res = run_sweep(sweep_plan(col, solver, options, chunk_size), W, executor, progress)
     unloaded = RodSolution(col, np.zeros(6), z_unl, True, Status.SUCCESS, 0, "newton", "unloaded shape",

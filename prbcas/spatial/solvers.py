@@ -96,6 +96,16 @@ class RodSolvers:
         #: Diagnostic count of Jacobian factorisations by Newton (CasADi's: one per iteration).
         self.factorisations = 0
 
+    def use_compiled(self) -> bool:
+        """Compile the block engine's C library now if it is the NumPy engine of the tip-wrench equations and
+        ``compiled`` is not False (a sweep of ``compile_from_loads`` loads); True if the C engine runs."""
+        if isinstance(self.block, CompiledBlockNewton):
+            return True
+        if type(self.block) is not BlockNewton or compile_policy(self.options.newton.compiled) is False:
+            return False
+        self.block = compiled_block_newton(self.block, build=True) or self.block
+        return isinstance(self.block, CompiledBlockNewton)
+
     @property
     def ipopt(self):
         """The IPOPT solver, built on first use (a sweep that Newton solves never needs it)."""

@@ -193,10 +193,13 @@ def row_spatial(loads, repeats: int, reference, stride: int, compiled: bool = Tr
                     + f"{ratio_vm:.1f}× interpreted ({us['spatial NumPy']:.0f} vs {us['planar VM']:.0f} µs)"),
            "checks": checks, "answers": {"row2_tips": tips}}
     if not out["met"]:
-        prof = profile(lambda: solve_rods(rod, W3, options=rod_c))
+        prof = profile(lambda: solve_rods(rod, W3, options=rod_c), top=8)
         out["profile_detail"] = prof
-        out["profile"] = (f"≤ 3× needs ≤ {3 * us[head[1]]:.0f} µs per load; solve_rods by own time: "
-                          + ", ".join(f"{k} {100 * v:.0f}%" for k, v in prof["top_own_time"])
+        c_share = sum(v for k, v in prof["top_own_time"] if k.startswith("newton_c.py:") and k.endswith("(solve)"))
+        floor = (f"the C engine's Newton iterations alone (newton_c solve, own time) "
+                 f"{c_share * us[head[0]]:.0f} µs per load; " if compiled and c_share else "")
+        out["profile"] = (f"≤ 3× needs ≤ {3 * us[head[1]]:.0f} µs per load; {floor}solve_rods by own time: "
+                          + ", ".join(f"{k} {100 * v:.0f}%" for k, v in prof["top_own_time"][:5])
                           + " (the planar sweep runs a whole chunk of loads in one C call; the rod's fallback "
                             "ladder, acceptance and checks stay in Python per load)")
     return out

@@ -119,3 +119,22 @@ def test_the_library_is_found_by_its_recipe_and_the_numpy_engine_is_the_fallback
 def test_compiled_must_be_a_bool_or_none(bad):
     with pytest.raises(ValueError, match="compiled"):
         RodNewtonOptions(compiled=bad)
+
+
+def test_a_sweep_of_compile_from_loads_loads_compiles_the_engine_and_keeps_the_answers(monkeypatch, tmp_path):
+    monkeypatch.setenv("PRBCAS_CACHE_DIR", str(tmp_path))
+    monkeypatch.delenv("PRBCAS_COMPILE", raising=False)
+    W = np.zeros((6, 6))
+    W[:, 1] = np.linspace(0.005, 0.03, 6)
+    W[:, 3] = 0.1
+    old = solve_rods(ROD, W, mesh=MESH, options=_options(False))
+    small = _options(None, compile_from_loads=7)  # fewer loads than that: no compile, the NumPy engine
+    solve_rods(ROD, W, mesh=MESH, options=small)
+    assert type(solvers_for(discretise_rod(ROD, MESH), small).block) is BlockNewton
+    big = _options(None, compile_from_loads=6)
+    new = solve_rods(ROD, W, mesh=MESH, options=big)
+    assert isinstance(solvers_for(discretise_rod(ROD, MESH), big).block, newton_c.CompiledBlockNewton)
+    assert new.success.all() and old.success.all()
+    assert np.abs(new.tip_positions - old.tip_positions).max() <= 1e-10 * ROD.length
+    with pytest.raises(ValueError, match="compile_from_loads"):
+        RodNewtonOptions(compile_from_loads=-1)
