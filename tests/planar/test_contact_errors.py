@@ -48,7 +48,7 @@ def test_obstacles_must_be_obstacles_and_the_member_planar():
     with pytest.raises(ValueError, match="obstacles must be prbcas.obstacles"):
         prbcas.solve_beam(beam, [0.0, 0.01, 0.0], obstacles=[(1.0, 2.0)])
     rod = prbcas.spatial.Rod(50.0, 17.185, 13.2)
-    with pytest.raises(ValueError, match="planar prbcas.Beam only"):
+    with pytest.raises(ValueError, match="solves a planar prbcas.Beam.*prbcas.spatial.solve_rod"):
         prbcas.solve_beam(rod, [0.0, 0.01, 0.0], obstacles=[Wall([0.0, 5.0], [0.0, -1.0])])
     with pytest.raises(ValueError, match="guess must be a prbcas.BeamSolution"):
         prbcas.solve_beam(beam, [0.0, 0.01, 0.0], guess=np.zeros(80), obstacles=[Wall([0.0, 5.0], [0.0, -1.0])])
