@@ -66,12 +66,16 @@ class RodContact:
 class RodContactSolution(RodSolution):
     """A :class:`RodSolution` against obstacles: ``contacts`` (:class:`RodContact`), ``obstacles``,
     ``penetration`` (the largest on the sampling, mm). Its ``point_loads`` include the contact forces (the
-    solve behind it); ``applied_point_loads`` are the user's."""
+    solve behind it); ``applied_point_loads`` are the user's. ``stable`` is None: the constrained
+    equilibrium's stability is not tested for the rod (docs/contact.md, Spatial rod), so ``success`` says
+    that the equilibrium and complementarity hold, not that the rod is stable (the planar
+    :class:`prbcas.planar.contact.ContactSolution` carries the test's verdict)."""
 
     contacts: list = field(default_factory=list)
     obstacles: list = field(default_factory=list, repr=False)
     penetration: float = 0.0
     applied_point_loads: list = field(default_factory=list, repr=False)
+    stable: bool | None = None
 
 
 def _samples(sol, n: int | None = None) -> np.ndarray:

@@ -108,7 +108,7 @@ def _free_point(s, wrench=WRENCH):
 
 
 def _check(sol, c, s_ref, f_ref, tip_ref):
-    assert sol.success and sol.penetration <= 1e-9, sol.message
+    assert sol.success and sol.penetration <= 1e-9 and sol.stable is None, sol.message  # stability: not tested
     assert np.abs(sol.tip_position - tip_ref).max() <= 1e-6 * S
     assert abs(c.s - s_ref) <= 1e-5 * S
     assert np.abs(c.force - f_ref).max() <= 1e-5 * np.linalg.norm(f_ref)
