@@ -200,8 +200,11 @@ def row_spatial(loads, repeats: int, reference, stride: int, compiled: bool = Tr
                  f"{c_share * us[head[0]]:.0f} µs per load; " if compiled and c_share else "")
         out["profile"] = (f"≤ 3× needs ≤ {3 * us[head[1]]:.0f} µs per load; {floor}solve_rods by own time: "
                           + ", ".join(f"{k} {100 * v:.0f}%" for k, v in prof["top_own_time"][:5])
-                          + " (the planar sweep runs a whole chunk of loads in one C call; the rod's fallback "
-                            "ladder, acceptance and checks stay in Python per load)")
+                          + (" (the compiled iterations alone exceed the target: the rod's 7 states per node "
+                             "make 16 dense 42 × 42 blocks per factorisation, against the planar engine's 80 "
+                             "unknowns in all)" if compiled and c_share * us[head[0]] > 3 * us[head[1]] else
+                             " (the rod's fallback ladder, acceptance and checks run in Python per load, the "
+                             "planar sweep's in one C call per chunk)"))
     return out
 
 
