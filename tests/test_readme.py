@@ -50,7 +50,7 @@ QUICK_START = (
     "python3 -m venv .venv && . .venv/bin/activate && pip install -e . && "
     "prbcas fit studies/configs/ctr_inner_tube.toml --out out/ctr",
     "python3 -m venv .venv && . .venv/bin/activate && pip install -e '.[test,dask,robotics]' && "
-    "python -m pytest -q",
+    "python -m pytest -q -n 2",
 )
 
 
