@@ -8,12 +8,12 @@ contact solve of :mod:`prbcas.planar.contact`, load by load.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 
 import numpy as np
 
+from ..core.contact_batch import ContactSolutions
 from . import solve as _solve
-from .contact import ContactSolution, solve_contact
+from .contact import solve_contact
 from .loads import LoadSet
 from .solution import BeamSolution
 
@@ -48,42 +48,13 @@ def solve_beam(beam, wrench, mesh=None, solver: str = "newton", guess=None, opti
     return solve_contact(beam, wrench, obstacles, mesh, options, point_loads, distributed, guess=guess)
 
 
-@dataclass
-class ContactBatch:
+class ContactBatch(ContactSolutions):
     """The contact solutions of a load set, one :class:`ContactSolution` per load (``solutions``)."""
-
-    solutions: list
-    wall_time: float
-
-    def __len__(self) -> int:
-        return len(self.solutions)
-
-    def __getitem__(self, q: int) -> ContactSolution:
-        return self.solutions[q]
-
-    @property
-    def success(self) -> np.ndarray:
-        return np.array([s.success for s in self.solutions])
-
-    @property
-    def status(self) -> list:
-        return [s.status for s in self.solutions]
-
-    @property
-    def stable(self) -> list:
-        """Per load, the constrained stability verdict (:mod:`prbcas.planar.contact_stability`): True, False,
-        or None where the solve failed (no equilibrium to test)."""
-        return [getattr(s, "stable", None) for s in self.solutions]
 
     @property
     def tips(self) -> np.ndarray:
         """N×3 tip poses (NaN rows for failed loads)."""
         return np.array([s.tip if s.success else np.full(3, np.nan) for s in self.solutions])
-
-    @property
-    def contacts(self) -> list:
-        """Per load, its list of contacts."""
-        return [s.contacts for s in self.solutions]
 
 
 def solve_beams(beam, loads, mesh=None, solver: str = "newton", progress: bool = False, executor=None,

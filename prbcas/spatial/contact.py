@@ -27,6 +27,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from ..core.contact_batch import complementarity_verdict
 from ..core.status import Status
 from ..obstacles import Cylinder, Point, check_obstacles
 from .collocation import discretise_rod
@@ -275,10 +276,4 @@ def _finish(sol, contacts, obstacles, point_loads, ok, status, message, tol) -> 
                              applied_point_loads=list(point_loads or []))
     out.penetration = penetration(out, obstacles)
     pulls = [c for c in contacts if np.dot(c.force, c.body.normal([c.point])[0]) < -1e-12 * max(c.magnitude, 1.0)]
-    if ok and sol.success and out.penetration > tol:
-        ok, status = False, Status.INFEASIBLE
-        message = f"the rod penetrates an obstacle by {out.penetration:.3g} mm (> {tol:g} mm); {message}"
-    if ok and pulls:
-        ok, status, message = False, Status.INFEASIBLE, f"a contact pulls (at s = {pulls[0].s:.6g} mm); {message}"
-    out.success, out.status, out.message = bool(ok and sol.success), status if sol.success else sol.status, message
-    return out
+    return complementarity_verdict(out, sol, ok, status, message, tol, pulls, "the rod")

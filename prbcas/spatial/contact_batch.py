@@ -8,46 +8,22 @@ contacts the first active set), so that an ordered load path stays on one branch
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 
 import numpy as np
 
-from .contact import RodContactSolution
+from ..core.contact_batch import ContactSolutions
 from .loads import SpatialLoadSet
 
 __all__ = ["RodContactBatch", "solve_rods_contact"]
 
 
-@dataclass
-class RodContactBatch:
+class RodContactBatch(ContactSolutions):
     """The contact solutions of a load set, one :class:`RodContactSolution` per load (``solutions``)."""
-
-    solutions: list
-    wall_time: float
-
-    def __len__(self) -> int:
-        return len(self.solutions)
-
-    def __getitem__(self, q: int) -> RodContactSolution:
-        return self.solutions[q]
-
-    @property
-    def success(self) -> np.ndarray:
-        return np.array([s.success for s in self.solutions])
-
-    @property
-    def status(self) -> list:
-        return [s.status for s in self.solutions]
 
     @property
     def tip_positions(self) -> np.ndarray:
         """N×3 tip positions (mm; NaN rows for failed loads)."""
         return np.array([s.tip_position if s.success else np.full(3, np.nan) for s in self.solutions])
-
-    @property
-    def contacts(self) -> list:
-        """Per load, its list of contacts."""
-        return [s.contacts for s in self.solutions]
 
 
 def solve_rods_contact(rod, loads, mesh, solver, options, obstacles) -> RodContactBatch:
