@@ -9,13 +9,32 @@ complementarity that both kinds' contact solutions end with (:func:`complementar
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from .status import Status
 
-__all__ = ["ContactSolutions", "complementarity_verdict"]
+__all__ = ["ContactSolutions", "ObstacleContact", "complementarity_verdict"]
+
+
+@dataclass
+class ObstacleContact:
+    """One contact of a member with an obstacle, both kinds: the obstacle (index ``obstacle`` and object
+    ``body``), arc ``s`` (mm), ``force`` on the member (N, base frame; 2 or 3 components), ``point`` on the
+    centreline (mm) and ``kind`` ("point", "tip", or "line" for the planar member)."""
+
+    obstacle: int
+    s: float
+    force: np.ndarray
+    point: np.ndarray
+    kind: str
+    body: object = field(default=None, repr=False)
+
+    @property
+    def magnitude(self) -> float:
+        """|force| = λ (N)."""
+        return float(np.linalg.norm(self.force))
 
 
 @dataclass

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 from scipy.optimize import root
 
-from ..core.contact_batch import complementarity_verdict
+from ..core.contact_batch import ObstacleContact, complementarity_verdict
 from ..core.status import Status
 from ..obstacles import Point, Wall, check_obstacles
 from .collocation import discretise
@@ -43,7 +43,7 @@ PENETRATION_TOL = 1e-9
 
 
 @dataclass
-class Contact:
+class Contact(ObstacleContact):
     """One contact: the obstacle (index and object), arc ``s`` (mm), ``force`` on the member (N, base
     frame), ``point`` on the centreline (mm); ``kind`` "point", "tip" or "line". A line contact
     (:mod:`prbcas.planar.contact_line`) has ``s`` = s_a and ``point`` = r(s_a), ``force`` its resultant,
@@ -51,12 +51,6 @@ class Contact:
     (λ(s), N/mm, a function of arcs); a line contact left unrefined is one Contact per check arc, its
     discrete force, without these."""
 
-    obstacle: int
-    s: float
-    force: np.ndarray
-    point: np.ndarray
-    kind: str
-    body: object = field(default=None, repr=False)
     interval: tuple | None = None
     end_forces: tuple | None = field(default=None, repr=False)
     distribution: object = field(default=None, repr=False)
@@ -68,7 +62,7 @@ class Contact:
 
     @property
     def magnitude(self) -> float:
-        """|force| = λ (N)."""
+        """|force| = λ (N), by ``hypot`` of the two components (the planar results as they were, to the bit)."""
         return float(np.hypot(*self.force))
 
 

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from ..core.contact_batch import complementarity_verdict
+from ..core.contact_batch import ObstacleContact, complementarity_verdict
 from ..core.status import Status
 from ..obstacles import Cylinder, Point, check_obstacles
 from .collocation import discretise_rod
@@ -46,21 +46,9 @@ MAX_ROUNDS = 6
 
 
 @dataclass
-class RodContact:
+class RodContact(ObstacleContact):
     """One contact: the obstacle (index and object), arc ``s`` (mm), ``force`` on the rod (N, base frame),
     ``point`` on the centreline (mm); ``kind`` "point" or "tip"."""
-
-    obstacle: int
-    s: float
-    force: np.ndarray
-    point: np.ndarray
-    kind: str
-    body: object = field(default=None, repr=False)
-
-    @property
-    def magnitude(self) -> float:
-        """|force| = λ (N)."""
-        return float(np.linalg.norm(self.force))
 
 
 @dataclass
